@@ -1,0 +1,4 @@
+# SPDX-License-Identifier: MIT
+# facewire_common: pure math over plain data (landmarks, criteria, keyframes,
+# interpolation, meshes, warping, image metrics). No camera, socket or clock.
+facewire_add_library(facewire_common opencv_core opencv_imgproc spdlog::spdlog)

@@ -1,0 +1,29 @@
+# SPDX-License-Identifier: MIT
+include(GoogleTest)
+
+# One gtest binary per folder under tests/unit, sources picked up by glob.
+function(facewire_add_unit_tests folder)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/${folder}/*.cpp)
+  if(NOT sources)
+    return()
+  endif()
+  set(target facewire_unit_${folder})
+  add_executable(${target} ${sources})
+  target_link_libraries(${target} PRIVATE ${ARGN} GTest::gtest GTest::gmock GTest::gtest_main)
+  target_compile_definitions(${target} PRIVATE
+    FACEWIRE_SHARED_DIR="${FACEWIRE_SHARED_DIR}"
+    FACEWIRE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    FACEWIRE_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+endfunction()
+
+facewire_add_unit_tests(common facewire_common)
+facewire_add_unit_tests(protocol facewire_protocol)
+facewire_add_unit_tests(sender facewire_sender)
+facewire_add_unit_tests(receiver facewire_receiver)
+
+add_subdirectory(integration)
+if(FACEWIRE_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

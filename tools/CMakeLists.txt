@@ -1,0 +1,15 @@
+# SPDX-License-Identifier: MIT
+# Measurement and demo tools, built to build/bin/.
+file(GLOB eval_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp)
+if(eval_sources)
+  add_executable(facewire-eval ${eval_sources})
+  target_link_libraries(facewire-eval PRIVATE facewire_sender facewire_receiver
+    facewire_common facewire_protocol CLI11::CLI11 nlohmann_json::nlohmann_json)
+  target_compile_definitions(facewire-eval PRIVATE FACEWIRE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()
+file(GLOB demo_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/demo/*.cpp)
+if(demo_sources)
+  add_executable(facewire-make-demo ${demo_sources})
+  target_link_libraries(facewire-make-demo PRIVATE facewire_common
+    opencv_videoio opencv_imgcodecs dlib::dlib CLI11::CLI11 spdlog::spdlog)
+endif()
