@@ -1,0 +1,72 @@
+/* SPDX-License-Identifier: MIT */
+/* Keyframe pipeline: right frames, right feature vectors, face gaps. */
+#include <gtest/gtest.h>
+
+#include "facewire/sender/keyframe_pipeline.h"
+
+using namespace facewire;
+using namespace facewire::sender;
+
+namespace {
+
+/* A face whose mouth opening follows `mouth`, everything else still. */
+common::FeatureVector face(float mouth, float shift = 0)
+{
+	common::FeatureVector fv{};
+	for (std::size_t i = 0; i < fv.size(); ++i)
+		fv[i] = common::Point(100.0f + 3.0f * static_cast<float>(i % 17) + shift,
+				      100.0f + 5.0f * static_cast<float>(i / 17));
+	fv[66].y = fv[62].y + mouth;
+	return fv;
+}
+
+std::vector<int64_t> frames(const std::vector<Keyframe> &keys)
+{
+	std::vector<int64_t> f;
+	for (const auto &k : keys)
+		f.push_back(k.frame);
+	return f;
+}
+
+} /* namespace */
+
+TEST(KeyframePipeline, CarriesTheDecidedFramesPoints)
+{
+	KeyframePipeline p({ 5, 4.0f, common::ThresholdMode::Pixels }, KeyframeMode::Interp);
+	std::vector<Keyframe> out;
+	const float mouth[] = { 2, 4, 8, 14, 6, 2, 2, 2, 2, 2, 2 };
+	for (int f = 0; f < 11; ++f)
+		p.push(f, true, face(mouth[f], static_cast<float>(f)), out);
+	p.finish(out);
+	ASSERT_EQ(frames(out), (std::vector<int64_t>{ 0, 3, 8, 10 }));
+	/* Each keyframe's points are its own frame's, not the deciding frame's. */
+	for (const auto &k : out)
+		EXPECT_EQ(k.points[0].x, face(mouth[k.frame], static_cast<float>(k.frame))[0].x);
+	EXPECT_EQ(out[1].reason, common::KeyframeReason::Reversal);
+	EXPECT_EQ(out[2].reason, common::KeyframeReason::Lookahead);
+	EXPECT_EQ(out[3].reason, common::KeyframeReason::Flush);
+}
+
+TEST(KeyframePipeline, EveryModeSendsEveryFaceFrame)
+{
+	KeyframePipeline p({}, KeyframeMode::Every);
+	std::vector<Keyframe> out;
+	for (int f = 0; f < 6; ++f)
+		p.push(f, f != 2, face(2), out);
+	p.finish(out);
+	EXPECT_EQ(frames(out), (std::vector<int64_t>{ 0, 1, 3, 4, 5 }));
+}
+
+TEST(KeyframePipeline, FaceGapClosesAndReopensARun)
+{
+	KeyframePipeline p({ 5, 4.0f, common::ThresholdMode::Pixels }, KeyframeMode::Interp);
+	std::vector<Keyframe> out;
+	for (int f = 0; f < 3; ++f)
+		p.push(f, true, face(2), out);
+	p.push(3, false, {}, out);
+	p.push(4, false, {}, out);
+	for (int f = 5; f < 8; ++f)
+		p.push(f, true, face(2), out);
+	p.finish(out);
+	EXPECT_EQ(frames(out), (std::vector<int64_t>{ 0, 2, 5, 7 }));
+}
