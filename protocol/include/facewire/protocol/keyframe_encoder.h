@@ -1,0 +1,55 @@
+/* SPDX-License-Identifier: MIT */
+/* Sender-side keyframe state: picks intra or predictive and adds redundancy. */
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <optional>
+
+#include "facewire/protocol/errors.h"
+#include "facewire/protocol/messages.h"
+#include "facewire/protocol/result.h"
+
+namespace facewire::protocol {
+
+struct KeyframeEncoderConfig {
+	uint8_t pointCount = kSchemeDlib68Iris2Points;
+	/* Every intraPeriod-th record is intra (the first always is); 0 = only the first. */
+	unsigned intraPeriod = 32;
+	/* Records per message: the new one plus redundancy - 1 earlier ones (1..kMaxRecords). */
+	unsigned redundancy = 1;
+};
+
+/*
+ * Predicts each record from the previous one it encoded, which the receiver
+ * holds bit-exactly when it decoded that record. Copying is fine: the state
+ * is plain values.
+ */
+class KeyframeEncoder
+{
+public:
+	explicit KeyframeEncoder(const KeyframeEncoderConfig &config = {});
+
+	/*
+	 * The message to send for a new keyframe. BadOrder if its frame is not
+	 * after the previous one, BadValue for a wrong coordinate count, a
+	 * coordinate outside [kCoordMin, kCoordMax] or a bad config.
+	 */
+	Result<KeyframeMessage, EncodeError> encode(const KeyframeRecord &record);
+
+	/* The next record is intra, e.g. after the receiver reported a loss. */
+	void forceIntra() { forceIntra_ = true; }
+	/* Forget everything, as at session start. */
+	void reset();
+
+	const KeyframeEncoderConfig &config() const { return config_; }
+
+private:
+	KeyframeEncoderConfig config_;
+	std::optional<KeyframeRecord> last_;
+	std::deque<CodedKeyframe> sent_;	/* newest first, at most redundancy */
+	uint64_t count_ = 0;
+	bool forceIntra_ = false;
+};
+
+} /* namespace facewire::protocol */

@@ -1,0 +1,93 @@
+/* SPDX-License-Identifier: MIT */
+/* Constants of wire format v1; each one is drawn in docs/protocol.md. */
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace facewire::protocol {
+
+/* Header: magic, version<<4 | type, flags, session id (4), sequence (4). */
+inline constexpr uint8_t kMagic = 0xfc;
+inline constexpr uint8_t kVersion = 1;
+inline constexpr std::size_t kHeaderSize = 11;
+/* CRC-32C of everything before it. */
+inline constexpr std::size_t kTrailerSize = 4;
+inline constexpr std::size_t kOverhead = kHeaderSize + kTrailerSize;
+/* The UDP payload that passes any path with an IPv6-sized MTU and tunnels. */
+inline constexpr std::size_t kMaxDatagramSize = 1200;
+
+enum class MessageType : uint8_t {
+	Session = 1,
+	BaseTexture = 2,
+	Keyframe = 3,
+	Bye = 4,
+	/* Reserved for the next issue; a v1 decoder answers UnknownType. */
+	Nack = 5,
+	Heartbeat = 6,
+};
+
+/* Flags byte. A v1 decoder rejects any set bit with BadFlags. */
+inline constexpr uint8_t kFlagEncrypted = 0x01;	/* reserved: future encrypted mode */
+inline constexpr uint8_t kFlagsKnown = 0x00;	/* bits a v1 decoder accepts */
+
+/* SESSION body. */
+inline constexpr std::size_t kSessionBodySize = 40;
+inline constexpr uint8_t kSchemeDlib68Iris2 = 1;
+inline constexpr uint8_t kSchemeDlib68Iris2Points = 70;
+
+enum class ThresholdMode : uint8_t {
+	Pixels = 0,
+	RelativeIod = 1,	/* fraction of the inter-ocular distance */
+};
+
+enum class TextureCodec : uint8_t {
+	Jpeg = 1,
+	Png = 2,
+	Webp = 3,
+};
+
+/* Units of the fixed-point SESSION fields. */
+inline constexpr uint32_t kQuantStepUnitsPerPixel = 1024;
+inline constexpr uint32_t kThresholdUnitsPerUnit = 65536;
+
+/* BASE_TEXTURE body: index, count, length, then the bytes. */
+inline constexpr std::size_t kFragmentHeaderSize = 6;
+inline constexpr std::size_t kMaxFragmentPayload = kMaxDatagramSize - kOverhead - kFragmentHeaderSize;
+/* The reassembler's default bound on what it allocates. */
+inline constexpr uint32_t kDefaultMaxTextureSize = 4u << 20;
+
+/* KEYFRAME body: point count, newest frame number, then the bit stream. */
+inline constexpr std::size_t kKeyframeBodyFixedSize = 5;
+inline constexpr unsigned kRecordCountBits = 3;
+inline constexpr unsigned kMaxRecords = 1u << kRecordCountBits;
+inline constexpr unsigned kMaxPoints = 255;
+inline constexpr unsigned kRiceParamBits = 4;
+inline constexpr unsigned kMaxRiceParam = (1u << kRiceParamBits) - 1;
+/* A Rice prefix of this many 1 bits escapes to a raw value. */
+inline constexpr unsigned kRiceEscapePrefix = 20;
+inline constexpr unsigned kRiceEscapeBits = 31;
+/* Intra anchor: two's complement of this width. */
+inline constexpr unsigned kAnchorBits = 29;
+/* Quantised coordinates must lie in [kCoordMin, kCoordMax]. */
+inline constexpr int32_t kCoordMin = -(1 << (kAnchorBits - 1));
+inline constexpr int32_t kCoordMax = (1 << (kAnchorBits - 1)) - 1;
+
+/* BYE body: last frame (4), reason (1). */
+inline constexpr std::size_t kByeBodySize = 5;
+
+enum class ByeReason : uint8_t {
+	Normal = 0,		/* sender finished */
+	SourceEnded = 1,	/* capture source ran out */
+	Error = 2,
+	Restart = 3,		/* a new session follows */
+};
+inline constexpr uint8_t kMaxByeReason = 3;
+
+static_assert(kOverhead <= 16, "header + trailer must stay within 16 bytes");
+static_assert(kMaxFragmentPayload == 1179);
+static_assert(kCoordMin == -268435456 && kCoordMax == 268435455);
+/* Residuals of a predictive record stay below 2^30, so their zigzag fits the escape. */
+static_assert(kAnchorBits + 2 <= kRiceEscapeBits);
+
+} /* namespace facewire::protocol */

@@ -1,0 +1,428 @@
+/* SPDX-License-Identifier: MIT */
+/* Header, the four v1 messages and the trailer, in docs/protocol.md order. */
+#include "facewire/protocol/datagram.h"
+
+#include <algorithm>
+#include <cstdlib>
+
+#include "facewire/protocol/bit_reader.h"
+#include "facewire/protocol/bit_writer.h"
+#include "facewire/protocol/byte_reader.h"
+#include "facewire/protocol/byte_writer.h"
+#include "facewire/protocol/crc32c.h"
+
+namespace facewire::protocol {
+
+namespace {
+
+constexpr int64_t kMaxTranslation = (int64_t{ 1 } << 29) - 1;
+constexpr int64_t kMinResidual = -(int64_t{ 1 } << 30);
+constexpr int64_t kMaxResidual = (int64_t{ 1 } << 30) - 1;
+
+bool inCoordRange(int64_t v) { return v >= kCoordMin && v <= kCoordMax; }
+
+/* ---- SESSION ---------------------------------------------------------- */
+
+/* The range rules of every SESSION field; TooLarge is the receiver's own limit. */
+bool sessionValid(const SessionParams &s)
+{
+	if (s.width == 0 || s.height == 0 || s.frameRateNum == 0 || s.frameRateDen == 0)
+		return false;
+	/* v1 knows one landmark scheme, and it fixes the point count. */
+	if (s.scheme != kSchemeDlib68Iris2 || s.pointCount != kSchemeDlib68Iris2Points)
+		return false;
+	if (s.quantStep == 0 || s.lookahead == 0)
+		return false;
+	if (static_cast<uint8_t>(s.thresholdMode) > static_cast<uint8_t>(ThresholdMode::RelativeIod))
+		return false;
+	const uint8_t codec = static_cast<uint8_t>(s.textureCodec);
+	if (codec < static_cast<uint8_t>(TextureCodec::Jpeg) || codec > static_cast<uint8_t>(TextureCodec::Webp))
+		return false;
+	if (s.textureSize == 0 || s.fragmentSize == 0 || s.fragmentSize > kMaxFragmentPayload)
+		return false;
+	const uint64_t count = (static_cast<uint64_t>(s.textureSize) + s.fragmentSize - 1) / s.fragmentSize;
+	return count == s.fragmentCount;
+}
+
+void encodeSession(ByteWriter &w, const SessionParams &s)
+{
+	w.u16(s.width);
+	w.u16(s.height);
+	w.u32(s.frameRateNum);
+	w.u32(s.frameRateDen);
+	w.u8(s.scheme);
+	w.u8(s.pointCount);
+	w.u16(s.quantStep);
+	w.u8(s.lookahead);
+	w.u8(static_cast<uint8_t>(s.thresholdMode));
+	w.u8(static_cast<uint8_t>(s.textureCodec));
+	w.u8(0); /* reserved */
+	w.u32(s.threshold);
+	w.u32(s.textureSize);
+	w.u16(s.fragmentSize);
+	w.u16(s.fragmentCount);
+	w.u32(s.textureCrc);
+	w.u32(s.baseFrame);
+}
+
+Result<Message, DecodeError> decodeSession(ByteReader &r, const DecodeLimits &limits)
+{
+	SessionParams s;
+	uint8_t mode, codec, reserved;
+	if (!r.u16(s.width) || !r.u16(s.height) || !r.u32(s.frameRateNum) || !r.u32(s.frameRateDen) ||
+	    !r.u8(s.scheme) || !r.u8(s.pointCount) || !r.u16(s.quantStep) || !r.u8(s.lookahead) ||
+	    !r.u8(mode) || !r.u8(codec) || !r.u8(reserved) || !r.u32(s.threshold) ||
+	    !r.u32(s.textureSize) || !r.u16(s.fragmentSize) || !r.u16(s.fragmentCount) ||
+	    !r.u32(s.textureCrc) || !r.u32(s.baseFrame))
+		return unexpected(DecodeError::Truncated);
+	s.thresholdMode = static_cast<ThresholdMode>(mode);
+	s.textureCodec = static_cast<TextureCodec>(codec);
+	if (reserved != 0 || !sessionValid(s))
+		return unexpected(DecodeError::BadValue);
+	if (s.textureSize > limits.maxTextureSize)
+		return unexpected(DecodeError::TooLarge);
+	return Message{ s };
+}
+
+/* ---- BASE_TEXTURE ----------------------------------------------------- */
+
+bool fragmentValid(const TextureFragment &f)
+{
+	return f.count > 0 && f.index < f.count && !f.data.empty() &&
+	       f.data.size() <= kMaxFragmentPayload;
+}
+
+void encodeFragment(ByteWriter &w, const TextureFragment &f)
+{
+	w.u16(f.index);
+	w.u16(f.count);
+	w.u16(static_cast<uint16_t>(f.data.size()));
+	w.bytes(f.data);
+}
+
+Result<Message, DecodeError> decodeFragment(ByteReader &r)
+{
+	TextureFragment f;
+	uint16_t length;
+	if (!r.u16(f.index) || !r.u16(f.count) || !r.u16(length))
+		return unexpected(DecodeError::Truncated);
+	/* The declared length is checked against what remains before any copy. */
+	if (length > kMaxFragmentPayload)
+		return unexpected(DecodeError::TooLarge);
+	std::span<const uint8_t> data;
+	if (!r.bytes(length, data))
+		return unexpected(DecodeError::Truncated);
+	f.data.assign(data.begin(), data.end());
+	if (!fragmentValid(f))
+		return unexpected(DecodeError::BadValue);
+	return Message{ std::move(f) };
+}
+
+/* ---- KEYFRAME --------------------------------------------------------- */
+
+/* The Rice parameter with the fewest bits for these values; ties go to the smaller k. */
+unsigned chooseRiceParam(const std::vector<uint32_t> &u)
+{
+	unsigned best = 0;
+	uint64_t bestBits = UINT64_MAX;
+	for (unsigned k = 0; k <= kMaxRiceParam; k++) {
+		uint64_t total = 0;
+		for (uint32_t v : u)
+			total += riceLength(v, k);
+		if (total < bestBits) {
+			bestBits = total;
+			best = k;
+		}
+	}
+	return best;
+}
+
+bool keyframeValid(const KeyframeMessage &m)
+{
+	const std::size_t n = 2 * static_cast<std::size_t>(m.pointCount);
+	if (m.pointCount == 0 || m.records.empty() || m.records.size() > kMaxRecords)
+		return false;
+	for (std::size_t j = 0; j < m.records.size(); j++) {
+		const CodedKeyframe &c = m.records[j];
+		if (c.values.size() != n)
+			return false;
+		if (j > 0 && c.frame >= m.records[j - 1].frame)
+			return false;
+		if (c.coding == KeyframeCoding::Intra) {
+			if (!std::all_of(c.values.begin(), c.values.end(), [](int32_t v) { return inCoordRange(v); }))
+				return false;
+		} else if (c.coding == KeyframeCoding::Predictive) {
+			if (c.reference >= c.frame)
+				return false;
+			if (std::abs(int64_t{ c.tx }) > kMaxTranslation || std::abs(int64_t{ c.ty }) > kMaxTranslation)
+				return false;
+			if (!std::all_of(c.values.begin(), c.values.end(),
+					 [](int32_t v) { return v >= kMinResidual && v <= kMaxResidual; }))
+				return false;
+		} else {
+			return false;
+		}
+	}
+	return true;
+}
+
+void encodeKeyframe(std::vector<uint8_t> &out, const KeyframeMessage &m)
+{
+	ByteWriter w(out);
+	w.u8(m.pointCount);
+	w.u32(m.records.front().frame);
+
+	BitWriter bw(out);
+	bw.bits(static_cast<uint32_t>(m.records.size() - 1), kRecordCountBits);
+	std::vector<uint32_t> u;
+	u.reserve(2 * m.pointCount);
+	for (std::size_t j = 0; j < m.records.size(); j++) {
+		const CodedKeyframe &c = m.records[j];
+		if (j > 0)
+			bw.expGolomb(m.records[j - 1].frame - c.frame - 1);
+		bw.bit(c.coding == KeyframeCoding::Predictive);
+		u.clear();
+		if (c.coding == KeyframeCoding::Predictive) {
+			bw.expGolomb(c.frame - c.reference - 1);
+			for (int32_t v : c.values)
+				u.push_back(zigzag(v));
+			const unsigned k = chooseRiceParam(u);
+			bw.bits(k, kRiceParamBits);
+			bw.signedExpGolomb(c.tx);
+			bw.signedExpGolomb(c.ty);
+			for (uint32_t v : u)
+				bw.rice(v, k);
+		} else {
+			/* Anchor point absolutely, then each point as a step from the one before. */
+			for (std::size_t i = 2; i < c.values.size(); i++)
+				u.push_back(zigzag(c.values[i] - c.values[i - 2]));
+			const unsigned k = chooseRiceParam(u);
+			bw.bits(k, kRiceParamBits);
+			bw.bits(static_cast<uint32_t>(c.values[0]), kAnchorBits);
+			bw.bits(static_cast<uint32_t>(c.values[1]), kAnchorBits);
+			for (uint32_t v : u)
+				bw.rice(v, k);
+		}
+	}
+	bw.finish();
+}
+
+int32_t signExtendAnchor(uint32_t v)
+{
+	const uint32_t sign = uint32_t{ 1 } << (kAnchorBits - 1);
+	return static_cast<int32_t>((v ^ sign) - sign);
+}
+
+Result<Message, DecodeError> decodeKeyframe(ByteReader &r, const DecodeLimits &limits)
+{
+	KeyframeMessage m;
+	uint32_t newest;
+	if (!r.u8(m.pointCount) || !r.u32(newest))
+		return unexpected(DecodeError::Truncated);
+	if (m.pointCount == 0)
+		return unexpected(DecodeError::BadValue);
+	if (m.pointCount > limits.maxPoints)
+		return unexpected(DecodeError::TooLarge);
+
+	BitReader br(r.rest());
+	uint32_t count;
+	if (!br.bits(kRecordCountBits, count))
+		return unexpected(br.error());
+	if (count + 1 > limits.maxRecords)
+		return unexpected(DecodeError::TooLarge);
+	m.records.resize(count + 1);
+
+	const std::size_t n = 2 * static_cast<std::size_t>(m.pointCount);
+	uint32_t frame = newest;
+	for (std::size_t j = 0; j < m.records.size(); j++) {
+		CodedKeyframe &c = m.records[j];
+		if (j > 0) {
+			uint32_t gap;
+			if (!br.expGolomb(gap))
+				return unexpected(br.error());
+			if (uint64_t{ gap } + 1 > frame)
+				return unexpected(DecodeError::BadValue);
+			frame -= gap + 1;
+		}
+		c.frame = frame;
+		bool predictive;
+		if (!br.bit(predictive))
+			return unexpected(br.error());
+		c.values.resize(n);
+		uint32_t k;
+		if (predictive) {
+			c.coding = KeyframeCoding::Predictive;
+			uint32_t refGap;
+			if (!br.expGolomb(refGap))
+				return unexpected(br.error());
+			if (uint64_t{ refGap } + 1 > frame)
+				return unexpected(DecodeError::BadValue);
+			c.reference = frame - refGap - 1;
+			if (!br.bits(kRiceParamBits, k) || !br.signedExpGolomb(c.tx) || !br.signedExpGolomb(c.ty))
+				return unexpected(br.error());
+			if (std::abs(int64_t{ c.tx }) > kMaxTranslation || std::abs(int64_t{ c.ty }) > kMaxTranslation)
+				return unexpected(DecodeError::BadValue);
+			for (std::size_t i = 0; i < n; i++) {
+				uint32_t u;
+				if (!br.rice(k, u))
+					return unexpected(br.error());
+				/* u < 2^31 by construction, so the residual is within +-2^30. */
+				c.values[i] = unzigzag(u);
+			}
+		} else {
+			c.coding = KeyframeCoding::Intra;
+			uint32_t x0, y0;
+			if (!br.bits(kRiceParamBits, k) || !br.bits(kAnchorBits, x0) || !br.bits(kAnchorBits, y0))
+				return unexpected(br.error());
+			c.values[0] = signExtendAnchor(x0);
+			c.values[1] = signExtendAnchor(y0);
+			for (std::size_t i = 2; i < n; i++) {
+				uint32_t u;
+				if (!br.rice(k, u))
+					return unexpected(br.error());
+				const int64_t v = int64_t{ c.values[i - 2] } + unzigzag(u);
+				if (!inCoordRange(v))
+					return unexpected(DecodeError::BadValue);
+				c.values[i] = static_cast<int32_t>(v);
+			}
+		}
+	}
+
+	/* Only the zero padding of the last byte may follow. */
+	const std::size_t left = br.remainingBits();
+	if (left >= 8)
+		return unexpected(DecodeError::LengthMismatch);
+	uint32_t pad = 0;
+	if (!br.bits(static_cast<unsigned>(left), pad))
+		return unexpected(br.error());
+	if (pad != 0)
+		return unexpected(DecodeError::BadValue);
+	std::span<const uint8_t> consumed;
+	(void)r.bytes(r.remaining(), consumed);
+	return Message{ std::move(m) };
+}
+
+/* ---- BYE -------------------------------------------------------------- */
+
+void encodeBye(ByteWriter &w, const Bye &b)
+{
+	w.u32(b.lastFrame);
+	w.u8(static_cast<uint8_t>(b.reason));
+}
+
+Result<Message, DecodeError> decodeBye(ByteReader &r)
+{
+	Bye b;
+	uint8_t reason;
+	if (!r.u32(b.lastFrame) || !r.u8(reason))
+		return unexpected(DecodeError::Truncated);
+	if (reason > kMaxByeReason)
+		return unexpected(DecodeError::BadValue);
+	b.reason = static_cast<ByeReason>(reason);
+	return Message{ b };
+}
+
+/* ---- header and trailer ----------------------------------------------- */
+
+bool messageValid(const Message &message)
+{
+	switch (message.index()) {
+	case 0: return sessionValid(std::get<SessionParams>(message));
+	case 1: return fragmentValid(std::get<TextureFragment>(message));
+	case 2: return keyframeValid(std::get<KeyframeMessage>(message));
+	default: return static_cast<uint8_t>(std::get<Bye>(message).reason) <= kMaxByeReason;
+	}
+}
+
+} /* namespace */
+
+MessageType messageType(const Message &message)
+{
+	return static_cast<MessageType>(message.index() + 1);
+}
+
+Result<std::vector<uint8_t>, EncodeError> encodeDatagram(const DatagramHeader &header,
+							  const Message &message)
+{
+	if ((header.flags & ~kFlagsKnown) != 0 || !messageValid(message))
+		return unexpected(EncodeError::BadValue);
+
+	std::vector<uint8_t> out;
+	out.reserve(128);
+	ByteWriter w(out);
+	w.u8(kMagic);
+	w.u8(static_cast<uint8_t>((kVersion << 4) | static_cast<uint8_t>(messageType(message))));
+	w.u8(header.flags);
+	w.u32(header.session);
+	w.u32(header.sequence);
+
+	switch (message.index()) {
+	case 0: encodeSession(w, std::get<SessionParams>(message)); break;
+	case 1: encodeFragment(w, std::get<TextureFragment>(message)); break;
+	case 2: encodeKeyframe(out, std::get<KeyframeMessage>(message)); break;
+	default: encodeBye(w, std::get<Bye>(message)); break;
+	}
+
+	if (out.size() + kTrailerSize > kMaxDatagramSize)
+		return unexpected(EncodeError::TooLarge);
+	w.u32(crc32c(out));
+	return out;
+}
+
+Result<Datagram, DecodeError> decodeDatagram(std::span<const uint8_t> bytes, const DecodeLimits &limits)
+{
+	if (bytes.size() > limits.maxDatagramSize)
+		return unexpected(DecodeError::TooLarge);
+
+	/* Identity before integrity: a later version may change what follows. */
+	ByteReader r(bytes);
+	uint8_t magic, versionType, flags;
+	if (!r.u8(magic))
+		return unexpected(DecodeError::Truncated);
+	if (magic != kMagic)
+		return unexpected(DecodeError::BadMagic);
+	if (!r.u8(versionType))
+		return unexpected(DecodeError::Truncated);
+	if ((versionType >> 4) != kVersion)
+		return unexpected(DecodeError::BadVersion);
+	const uint8_t type = versionType & 0x0f;
+	if (type < static_cast<uint8_t>(MessageType::Session) || type > static_cast<uint8_t>(MessageType::Bye))
+		return unexpected(DecodeError::UnknownType);
+	if (!r.u8(flags))
+		return unexpected(DecodeError::Truncated);
+	if ((flags & ~kFlagsKnown) != 0)
+		return unexpected(DecodeError::BadFlags);
+	if (bytes.size() < kOverhead)
+		return unexpected(DecodeError::Truncated);
+
+	const std::size_t bodyEnd = bytes.size() - kTrailerSize;
+	ByteReader trailer(bytes.subspan(bodyEnd));
+	uint32_t crc = 0;
+	(void)trailer.u32(crc);
+	if (crc != crc32c(bytes.first(bodyEnd)))
+		return unexpected(DecodeError::BadChecksum);
+
+	Datagram d{ {}, Bye{} };
+	d.header.flags = flags;
+	ByteReader body(bytes.first(bodyEnd));
+	std::span<const uint8_t> skipped;
+	(void)body.bytes(3, skipped);
+	if (!body.u32(d.header.session) || !body.u32(d.header.sequence))
+		return unexpected(DecodeError::Truncated);
+
+	Result<Message, DecodeError> m = unexpected(DecodeError::UnknownType);
+	switch (static_cast<MessageType>(type)) {
+	case MessageType::Session: m = decodeSession(body, limits); break;
+	case MessageType::BaseTexture: m = decodeFragment(body); break;
+	case MessageType::Keyframe: m = decodeKeyframe(body, limits); break;
+	default: m = decodeBye(body); break;
+	}
+	if (!m)
+		return unexpected(m.error());
+	if (body.remaining() != 0)
+		return unexpected(DecodeError::LengthMismatch);
+	d.message = std::move(*m);
+	return d;
+}
+
+} /* namespace facewire::protocol */

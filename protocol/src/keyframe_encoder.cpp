@@ -1,0 +1,51 @@
+/* SPDX-License-Identifier: MIT */
+/* Sender-side keyframe state. */
+#include "facewire/protocol/keyframe_encoder.h"
+
+#include "facewire/protocol/keyframe_coding.h"
+
+namespace facewire::protocol {
+
+KeyframeEncoder::KeyframeEncoder(const KeyframeEncoderConfig &config)
+	: config_(config)
+{
+}
+
+void KeyframeEncoder::reset()
+{
+	last_.reset();
+	sent_.clear();
+	count_ = 0;
+	forceIntra_ = false;
+}
+
+Result<KeyframeMessage, EncodeError> KeyframeEncoder::encode(const KeyframeRecord &record)
+{
+	if (config_.pointCount == 0 || config_.redundancy == 0 || config_.redundancy > kMaxRecords)
+		return unexpected(EncodeError::BadValue);
+	if (record.coords.size() != 2 * static_cast<std::size_t>(config_.pointCount))
+		return unexpected(EncodeError::BadValue);
+	for (int32_t v : record.coords)
+		if (v < kCoordMin || v > kCoordMax)
+			return unexpected(EncodeError::BadValue);
+	if (last_ && record.frame <= last_->frame)
+		return unexpected(EncodeError::BadOrder);
+
+	const bool periodic = config_.intraPeriod != 0 && count_ % config_.intraPeriod == 0;
+	const bool intra = !last_ || forceIntra_ || periodic;
+	CodedKeyframe coded = intra ? codeIntra(record) : codePredictive(record, *last_);
+
+	sent_.push_front(std::move(coded));
+	while (sent_.size() > config_.redundancy)
+		sent_.pop_back();
+	last_ = record;
+	count_++;
+	forceIntra_ = false;
+
+	KeyframeMessage m;
+	m.pointCount = config_.pointCount;
+	m.records.assign(sent_.begin(), sent_.end());
+	return m;
+}
+
+} /* namespace facewire::protocol */
