@@ -1,0 +1,94 @@
+/* SPDX-License-Identifier: MIT */
+/* libFuzzer target: decodeDatagram on arbitrary bytes, feeding the receiver-side state. */
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <variant>
+
+#include "facewire/protocol/datagram.h"
+#include "facewire/protocol/keyframe_decoder.h"
+#include "facewire/protocol/texture_reassembler.h"
+
+/*
+ * The fuzz build compiles facewire_protocol without -fsanitize=fuzzer, so its
+ * code would be invisible to coverage and ASan. Compiling the decoder's
+ * sources into this target instruments them; the archive's copies are then
+ * never pulled in by the linker.
+ */
+#include "../../protocol/src/crc32c.cpp"
+#include "../../protocol/src/datagram.cpp"
+#include "../../protocol/src/errors.cpp"
+#include "../../protocol/src/keyframe_coding.cpp"
+#include "../../protocol/src/keyframe_decoder.cpp"
+#include "../../protocol/src/texture_reassembler.cpp"
+
+using namespace facewire::protocol;
+
+namespace {
+
+struct Receiver {
+	KeyframeDecoder keyframes{ kSchemeDlib68Iris2Points, 8 };
+	/* Small, so the fuzzer reaches TooLarge and completion quickly. */
+	TextureReassembler texture{ 64 * 1024 };
+};
+
+/* Anything that decodes must survive encode -> decode unchanged. */
+void checkRoundTrip(const Datagram &d)
+{
+	auto bytes = encodeDatagram(d.header, d.message);
+	if (!bytes)
+		__builtin_trap();
+	auto again = decodeDatagram(*bytes);
+	if (!again || !(again->header == d.header) || !(again->message == d.message))
+		__builtin_trap();
+}
+
+void feed(Receiver &rx, std::span<const uint8_t> bytes)
+{
+	auto d = decodeDatagram(bytes);
+	if (!d) {
+		if (toString(d.error()) == nullptr)
+			__builtin_trap();
+		return;
+	}
+	checkRoundTrip(*d);
+	if (auto *s = std::get_if<SessionParams>(&d->message)) {
+		(void)rx.texture.begin(*s);
+	} else if (auto *f = std::get_if<TextureFragment>(&d->message)) {
+		auto st = rx.texture.add(*f);
+		if (st && *st == ReassemblyStatus::Complete && rx.texture.bytes().empty())
+			__builtin_trap();
+	} else if (auto *k = std::get_if<KeyframeMessage>(&d->message)) {
+		auto out = rx.keyframes.decode(*k);
+		if (out)
+			for (const KeyframeRecord &r : *out)
+				if (r.coords.size() != 2 * k->pointCount)
+					__builtin_trap();
+	}
+}
+
+} /* namespace */
+
+/*
+ * The whole input is tried as one datagram; then it is read as a stream of
+ * [u16 big-endian length][datagram] pieces fed to one receiver in order, so
+ * that sessions, fragments and keyframe histories interact.
+ */
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+	const std::span<const uint8_t> input(data, size);
+	Receiver single;
+	feed(single, input);
+
+	Receiver stream;
+	std::size_t pos = 0;
+	while (size - pos >= 2) {
+		const std::size_t len = (static_cast<std::size_t>(data[pos]) << 8) | data[pos + 1];
+		pos += 2;
+		if (len > size - pos)
+			break;
+		feed(stream, input.subspan(pos, len));
+		pos += len;
+	}
+	return 0;
+}
