@@ -7,6 +7,8 @@
 #include <memory>
 #include <vector>
 
+#include <dlib/image_processing.h>
+#include <dlib/opencv/cv_image.h>
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -142,6 +144,29 @@ TEST_F(DlibFaceAnalyzerTest, FindsAstronautFace)
 	ASSERT_TRUE(again.faceFound);
 	EXPECT_FALSE(again.detectorRan);
 	EXPECT_LT(meanErrorIod(again.points, r.points), 0.03);
+}
+
+/* The float cascade must be dlib's own predictor before its rounding to integers. */
+TEST_F(DlibFaceAnalyzerTest, SubPixelLandmarksRoundToDlibs)
+{
+	const cv::Mat img = cv::imread(test::kAstronautPath, cv::IMREAD_COLOR);
+	if (img.empty())
+		GTEST_SKIP() << "no astronaut image";
+	const AnalysisResult r = tracker_->analyze(img);
+	ASSERT_TRUE(r.faceFound);
+
+	dlib::shape_predictor sp;
+	dlib::deserialize(DlibAnalyzerConfig{}.modelPath) >> sp;
+	cv::Mat grey;
+	cv::cvtColor(img, grey, cv::COLOR_BGR2GRAY);
+	const dlib::rectangle rect(r.faceBox.x, r.faceBox.y, r.faceBox.x + r.faceBox.width - 1,
+				   r.faceBox.y + r.faceBox.height - 1);
+	const dlib::full_object_detection shape = sp(dlib::cv_image<unsigned char>(grey), rect);
+	ASSERT_EQ(shape.num_parts(), common::kDlibPointCount);
+	for (std::size_t i = 0; i < common::kDlibPointCount; ++i) {
+		EXPECT_LE(std::abs(r.points[i].x - shape.part(i).x()), 0.5f + 1e-3f) << i;
+		EXPECT_LE(std::abs(r.points[i].y - shape.part(i).y()), 0.5f + 1e-3f) << i;
+	}
 }
 
 TEST_F(DlibFaceAnalyzerTest, NoFaceInBlankOrNoise)

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "test_helpers.h"
 
@@ -242,6 +243,46 @@ TEST(FileFrameSource, TruncatedClip)
 	if (last == ReadStatus::Error) {
 		EXPECT_FALSE((*src)->lastError().empty());
 	}
+}
+
+} /* namespace */
+} /* namespace facewire::sender */
+
+namespace facewire::sender {
+namespace {
+
+/* A clip whose container declares its length up front, cut in the middle of its frames. */
+TEST(FileFrameSource, ClipCutMidStreamIsAnError)
+{
+	test::TempDir dir;
+	const std::string whole = dir.file("whole.avi");
+	{
+		cv::VideoWriter writer(whole, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 20.0,
+				       cv::Size(64, 48));
+		if (!writer.isOpened())
+			GTEST_SKIP() << "no MJPG/AVI writer in this OpenCV";
+		for (int i = 0; i < 60; ++i)
+			writer.write(numberedFrame(i % 20));
+	}
+	{
+		auto src = openFileSource(whole);
+		ASSERT_TRUE(src.ok()) << src.error();
+		ASSERT_EQ((*src)->frameCountHint(), 60);
+		ReadStatus last;
+		EXPECT_EQ(readAll(**src, last).size(), 60u);
+		EXPECT_EQ(last, ReadStatus::End) << (*src)->lastError();
+	}
+
+	const std::string cut = dir.file("cut.avi");
+	std::filesystem::copy_file(whole, cut);
+	std::filesystem::resize_file(cut, std::filesystem::file_size(whole) / 2);
+	auto src = openFileSource(cut);
+	ASSERT_TRUE(src.ok()) << src.error();
+	ReadStatus last;
+	const auto frames = readAll(**src, last);
+	EXPECT_LT(frames.size(), 40u);
+	EXPECT_EQ(last, ReadStatus::Error);
+	EXPECT_NE((*src)->lastError().find("truncated"), std::string::npos) << (*src)->lastError();
 }
 
 } /* namespace */
