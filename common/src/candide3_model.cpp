@@ -158,15 +158,17 @@ Result<Candide3Model, std::string> Candide3Model::load(const std::string &path)
 	std::ifstream file(path, std::ios::binary);
 	if (!file)
 		return unexpected(fmt::format("cannot open {}", path));
-	std::string text;
-	text.resize(kMaxFileBytes + 1);
-	file.read(text.data(), static_cast<std::streamsize>(text.size()));
-	if (file.bad())
+	file.seekg(0, std::ios::end);
+	const std::streamoff size = file.tellg();
+	if (size < 0)
 		return unexpected(fmt::format("cannot read {}", path));
-	const std::size_t got = static_cast<std::size_t>(file.gcount());
-	if (got > kMaxFileBytes)
+	if (static_cast<std::size_t>(size) > kMaxFileBytes)
 		return unexpected(fmt::format("{}: larger than {} bytes", path, kMaxFileBytes));
-	text.resize(got);
+	file.seekg(0, std::ios::beg);
+	std::string text(static_cast<std::size_t>(size), '\0');
+	file.read(text.data(), size);
+	if (file.gcount() != size)
+		return unexpected(fmt::format("cannot read {}", path));
 	auto model = parse(text);
 	if (!model)
 		return unexpected(fmt::format("{}: {}", path, model.error()));

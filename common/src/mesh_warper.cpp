@@ -82,11 +82,19 @@ void MeshWarper::buildMap(std::span<const Point> out, std::span<const Point> tex
 			const float cx = static_cast<float>((m[1] * y + m[2]) * kFracScale);
 			const float cy = static_cast<float>((m[4] * y + m[5]) * kFracScale);
 			const float lim = kCoordLimit * kFracScale;
+			/* The span's ends bound its source coordinates (affine): clamp only if they may overflow. */
+			const float ax = m0 * x0 + cx, bx = m0 * (x1 - 1) + cx;
+			const float ay = m3 * x0 + cy, by = m3 * (x1 - 1) + cy;
+			const bool safe = std::abs(ax) < lim && std::abs(bx) < lim && std::abs(ay) < lim &&
+					  std::abs(by) < lim;
 			for (int x = x0; x < x1; ++x) {
-				const float fx = std::clamp(m0 * x + cx, -lim, lim);
-				const float fy = std::clamp(m3 * x + cy, -lim, lim);
-				const int ix = static_cast<int>(std::lrint(fx));
-				const int iy = static_cast<int>(std::lrint(fy));
+				float fx = m0 * x + cx, fy = m3 * x + cy;
+				if (!safe) {
+					fx = std::clamp(fx, -lim, lim);
+					fy = std::clamp(fy, -lim, lim);
+				}
+				const int ix = cvRound(fx);
+				const int iy = cvRound(fy);
 				row1[x] = cv::Vec2s(static_cast<short>(ix >> kFracBits),
 						    static_cast<short>(iy >> kFracBits));
 				row2[x] = static_cast<std::uint16_t>(((iy & kFracMask) << kFracBits) |
