@@ -203,11 +203,11 @@ void FaceRenderer::drawLid(cv::Mat &img, const FeatureVector &open, const Featur
 	const int a = leftEye ? 36 : 42;
 	const int up1 = a + 1, up2 = a + 2, b = a + 3;
 	const float u = rig_.interOcular();
-	const float creaseLift = 0.03f * u;
+	const float creaseLift = 0.055f * u;
 	/* Height of the skin band mirrored into the lid: stays below the brow. */
 	const float band = 0.06f * u;
-	/* The lashes and fold shadow sit this far above the open lid edge. */
-	const float skip = 0.04f * u;
+	/* Skips the fold shadow just above the crease when picking lid skin. */
+	const float skip = 0.02f * u;
 	const cv::Point2f lift(0.0f, -creaseLift);
 
 	/*
@@ -241,6 +241,8 @@ void FaceRenderer::drawLid(cv::Mat &img, const FeatureVector &open, const Featur
 	const cv::Mat mask = polygonMask(poly, roi, 1.0f);
 	const float alpha = smoothstep(0.03f, 0.3f, blink);
 	const cv::Vec3f lash(35, 30, 40);
+	const float eyeMid = 0.5f * (open[a].x + open[b].x);
+	const float eyeHalf = std::max(0.5f * std::abs(open[b].x - open[a].x), 1.0f);
 
 	/*
 	 * Lid texture: the skin above the crease, past the lashes, mirrored
@@ -270,20 +272,51 @@ void FaceRenderer::drawLid(cv::Mat &img, const FeatureVector &open, const Featur
 	/* Skin pores stretched vertically read as streaks; soften them along y. */
 	cv::GaussianBlur(before, before, cv::Size(), 0.6, 1.4);
 
+	/*
+	 * The mirrored skin comes from under the brow, the brightest skin on the
+	 * face; a lid in that colour reads as a white eyeball. Shift it to the
+	 * median of a ring around the lid (socket shadow and all), which is what
+	 * the eye surroundings look like and what a closed lid blends into.
+	 */
+	const cv::Mat inside = mask > 0.5f;
+	cv::Mat ring;
+	const int grow = std::max(2, cvRound(0.05f * u));
+	cv::dilate(inside, ring, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * grow + 1, 2 * grow + 1)));
+	ring &= ~inside;
+	std::vector<float> channel[3];
+	for (int y = 0; y < roi.height; ++y) {
+		const auto *r = ring.ptr<uchar>(y);
+		const auto *p = img.ptr<cv::Vec3b>(roi.y + y) + roi.x;
+		for (int x = 0; x < roi.width; ++x)
+			if (r[x])
+				for (int ch = 0; ch < 3; ++ch)
+					channel[ch].push_back(p[x][ch]);
+	}
+	const cv::Scalar lidMean = cv::mean(before, inside);
+	cv::Vec3f tone(0.0f, 0.0f, 0.0f);
+	for (int ch = 0; ch < 3 && !channel[0].empty(); ++ch) {
+		auto &v = channel[ch];
+		std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+		tone[ch] = v[v.size() / 2] - static_cast<float>(lidMean[ch]);
+	}
+
 	for (int y = 0; y < roi.height; ++y) {
 		const float *mrow = mask.ptr<float>(y);
 		const auto *lid = before.ptr<cv::Vec3b>(y);
 		auto *pix = img.ptr<cv::Vec3b>(roi.y + y) + roi.x;
 		for (int x = 0; x < roi.width; ++x) {
 			const std::size_t k = static_cast<std::size_t>(y * roi.width + x);
-			const float m = alpha * mrow[x] * smoothstep(0.0f, 0.3f, fromTop[k]);
+			const float m = alpha * mrow[x] * smoothstep(0.0f, 0.12f, fromTop[k]);
 			if (m <= 0.0f)
 				continue;
 			const float d = toEdge[k];
 			/* Slightly darker towards the lash line, where the lid curves away. */
-			cv::Vec3f c = cv::Vec3f(lid[x]) * (0.76f + 0.12f * smoothstep(0.0f, 0.1f * u, d));
-			const float lashIn = blink * (1.0f - smoothstep(0.0f, std::max(0.022f * u, 1.2f), d));
-			c += (lash - c) * (0.75f * lashIn);
+			cv::Vec3f c = (cv::Vec3f(lid[x]) + tone) * (0.93f + 0.07f * smoothstep(0.0f, 0.1f * u, d));
+			/* Lashes are thickest mid-lid and thin out towards the corners. */
+			const float across = std::abs(static_cast<float>(roi.x + x) - eyeMid) / eyeHalf;
+			const float lashIn = blink * (1.0f - smoothstep(0.0f, std::max(0.03f * u, 1.5f), d)) *
+					     (1.0f - smoothstep(0.6f, 1.1f, across));
+			c += (lash - c) * (0.85f * lashIn);
 			const cv::Vec3b src = pix[x];
 			for (int ch = 0; ch < 3; ++ch)
 				pix[x][ch] = cv::saturate_cast<uchar>(src[ch] + m * (c[ch] - src[ch]));

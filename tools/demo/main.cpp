@@ -69,6 +69,13 @@ int run(const Config &cfg)
 	using Clock = std::chrono::steady_clock;
 	const auto t0 = Clock::now();
 
+	/* Fail before the slow model load if the encoder is not there at all. */
+	if (tools::FfmpegPipe::findExecutable(cfg.ffmpeg).empty()) {
+		FW_LOG(Eval, error, "ffmpeg not found ('{}'); install it (apt-get install ffmpeg) or pass --ffmpeg PATH",
+		       cfg.ffmpeg);
+		return 1;
+	}
+
 	auto face = tools::loadPhotoFace(cfg.image, cfg.model, cfg.size);
 	if (!face) {
 		FW_LOG(Eval, error, "{}", face.error());
