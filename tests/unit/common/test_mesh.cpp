@@ -136,7 +136,9 @@ TEST(BuiltinMesh, IdentityAdaptationKeepsBase)
 TEST(BuiltinMesh, ForeheadFollowsHeadMotion)
 {
 	const FeatureVector fv = astronaut();
-	auto mesh = BuiltinFaceMesh::create(fv, { 512, 512 });
+	BuiltinMeshConfig config;
+	config.ringFollow = 0.5f;
+	auto mesh = BuiltinFaceMesh::create(fv, { 512, 512 }, config);
 	ASSERT_TRUE(mesh);
 	const SimilarityTransform move = SimilarityTransform::fromParams(1.0f, 0.0f, { 10.0f, 5.0f });
 	FeatureVector moved;

@@ -22,9 +22,12 @@ struct BuiltinMeshConfig {
 	/*
 	 * Fraction of the global head motion the ring follows: 0 pins it like
 	 * the border (hair and background stretch), 1 moves it rigidly with
-	 * the face (the band to the fixed border stretches instead).
+	 * the face (the band to the fixed border stretches instead). Measured on
+	 * talk_d3 (frames 30..150 from frame 0, full-frame PSNR): 0 -> 23.7 dB,
+	 * 0.3 -> 22.5, 0.6 -> 21.1, 1 -> 19.6 (repeating frame 0: 20.5): body
+	 * and background there stay put while the head moves, so pinned wins.
 	 */
-	float ringFollow = 0.6f;
+	float ringFollow = 0.0f;
 	FrameBandConfig band;
 };
 

@@ -17,7 +17,7 @@ struct Candide3MeshConfig {
 	/* Residual falloff for vertices without a feature point, in inter-ocular distances. */
 	float residualFalloff = 0.5f;
 	/* As BuiltinMeshConfig::ringFollow. */
-	float ringFollow = 0.6f;
+	float ringFollow = 0.0f;
 	FrameBandConfig band;
 };
 
