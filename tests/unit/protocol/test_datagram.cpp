@@ -136,6 +136,11 @@ TEST(Datagram, GoldenBytes)
 		ASSERT_TRUE(d.ok()) << g.name;
 		EXPECT_EQ(*d, *g.bytes) << g.name;
 	}
+	/* The sizes drawn in docs/protocol.md. */
+	EXPECT_EQ(kGoldenSession.size(), kOverhead + kSessionBodySize);
+	EXPECT_EQ(kGoldenFragment.size(), kOverhead + kFragmentHeaderSize + 4);
+	EXPECT_EQ(kGoldenBye.size(), kOverhead + kByeBodySize);
+	EXPECT_EQ(kGoldenKeyframe.size(), kOverhead + kKeyframeBodyFixedSize + 13);
 }
 
 TEST(Datagram, RoundTripEveryMessage)

@@ -84,6 +84,12 @@ enum class ByeReason : uint8_t {
 };
 inline constexpr uint8_t kMaxByeReason = 3;
 
+/* Field sizes as drawn in docs/protocol.md. */
+static_assert(kHeaderSize == 1 + 1 + 1 + 4 + 4);
+static_assert(kSessionBodySize == 2 + 2 + 4 + 4 + 1 + 1 + 2 + 1 + 1 + 1 + 1 + 4 + 4 + 2 + 2 + 4 + 4);
+static_assert(kFragmentHeaderSize == 2 + 2 + 2);
+static_assert(kKeyframeBodyFixedSize == 1 + 4);
+static_assert(kByeBodySize == 4 + 1);
 static_assert(kOverhead <= 16, "header + trailer must stay within 16 bytes");
 static_assert(kMaxFragmentPayload == 1179);
 static_assert(kCoordMin == -268435456 && kCoordMax == 268435455);
