@@ -167,6 +167,49 @@ double ssimPlane(const cv::Mat &a8, const cv::Mat &b8)
 	return sum / count;
 }
 
+/*
+ * rgb2gray and BT.601 luma of a BGR 8UC3 image in one pass over it, into
+ * planes that are reused when they already have the right size.
+ */
+template<bool kGrey, bool kLuma>
+void convertRows(const cv::Mat &bgr, cv::Mat *grey, cv::Mat *luma)
+{
+	static const GreyTables g;
+	static const LumaTables l;
+	for (int y = 0; y < bgr.rows; ++y) {
+		const std::uint8_t *src = bgr.ptr<std::uint8_t>(y);
+		std::uint8_t *dg = kGrey ? grey->ptr<std::uint8_t>(y) : nullptr;
+		std::uint8_t *dl = kLuma ? luma->ptr<std::uint8_t>(y) : nullptr;
+		for (int x = 0; x < bgr.cols; ++x, src += 3) {
+			const int b = src[0], gr = src[1], r = src[2];
+			if constexpr (kGrey) {
+				/* MATLAB's order of summation: R, then G, then B. */
+				const int i = roundHalfUp(g.r[r] + g.g[gr] + g.b[b]);
+				dg[x] = static_cast<std::uint8_t>(i > 255 ? 255 : i);
+			}
+			if constexpr (kLuma) {
+				/* At most 235: always fits a byte. */
+				const std::int32_t v = kLumaOffset + l.r[r] + l.g[gr] + l.b[b];
+				dl[x] = static_cast<std::uint8_t>(v / kLumaScale);
+			}
+		}
+	}
+}
+
+void greyAndLuma(const cv::Mat &bgr, cv::Mat *grey, cv::Mat *luma)
+{
+	if (grey)
+		grey->create(bgr.size(), CV_8UC1);
+	if (luma)
+		luma->create(bgr.size(), CV_8UC1);
+	if (grey && luma)
+		convertRows<true, true>(bgr, grey, luma);
+	else if (grey)
+		convertRows<true, false>(bgr, grey, luma);
+	else if (luma)
+		convertRows<false, true>(bgr, grey, luma);
+}
+
 FrameMetrics nanMetrics()
 {
 	return { kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN };
@@ -180,19 +223,8 @@ cv::Mat toGrey(const cv::Mat &bgr)
 		return bgr;
 	if (bgr.type() != CV_8UC3)
 		return {};
-
-	static const GreyTables t;
-	cv::Mat grey(bgr.size(), CV_8UC1);
-	for (int y = 0; y < bgr.rows; ++y) {
-		const std::uint8_t *src = bgr.ptr<std::uint8_t>(y);
-		std::uint8_t *dst = grey.ptr<std::uint8_t>(y);
-		for (int x = 0; x < bgr.cols; ++x, src += 3) {
-			/* MATLAB's order of summation: R, then G, then B. */
-			const double v = t.r[src[2]] + t.g[src[1]] + t.b[src[0]];
-			const int i = roundHalfUp(v);
-			dst[x] = static_cast<std::uint8_t>(i > 255 ? 255 : i);
-		}
-	}
+	cv::Mat grey;
+	greyAndLuma(bgr, &grey, nullptr);
 	return grey;
 }
 
@@ -202,18 +234,8 @@ cv::Mat toLuma(const cv::Mat &bgr)
 		return bgr;
 	if (bgr.type() != CV_8UC3)
 		return {};
-
-	static const LumaTables t;
-	cv::Mat luma(bgr.size(), CV_8UC1);
-	for (int y = 0; y < bgr.rows; ++y) {
-		const std::uint8_t *src = bgr.ptr<std::uint8_t>(y);
-		std::uint8_t *dst = luma.ptr<std::uint8_t>(y);
-		for (int x = 0; x < bgr.cols; ++x, src += 3) {
-			/* At most 235: always fits a byte. */
-			const std::int32_t v = kLumaOffset + t.r[src[2]] + t.g[src[1]] + t.b[src[0]];
-			dst[x] = static_cast<std::uint8_t>(v / kLumaScale);
-		}
-	}
+	cv::Mat luma;
+	greyAndLuma(bgr, nullptr, &luma);
 	return luma;
 }
 
@@ -274,8 +296,8 @@ ReferenceFrame makeReferenceFrame(const cv::Mat &bgr)
 {
 	ReferenceFrame ref;
 	ref.bgr = bgr;
-	ref.grey = toGrey(bgr);
-	ref.luma = toLuma(bgr);
+	if (bgr.type() == CV_8UC3)
+		greyAndLuma(bgr, &ref.grey, &ref.luma);
 	ref.glcm = glcmProperties(ref.grey);
 	return ref;
 }
@@ -286,8 +308,9 @@ FrameMetrics compareFrames(const ReferenceFrame &input, const cv::Mat &output, c
 	    input.grey.size() != output.size() || input.luma.size() != output.size())
 		return nanMetrics();
 
-	const cv::Mat grey = toGrey(output);
-	const cv::Mat luma = toLuma(output);
+	/* Per-thread planes: fresh ones per frame cost page faults (see SsimWorkspace). */
+	thread_local cv::Mat grey, luma;
+	greyAndLuma(output, &grey, &luma);
 
 	FrameMetrics m;
 	m.mse1 = mse(input.grey, grey);
