@@ -38,6 +38,9 @@ constexpr float kBoxCentreYFromHeight = -0.187f;
 constexpr float kBoxCentreYFromWidth = 0.113f;
 /* The verification region: the tracked box grown by this around its centre. */
 constexpr float kVerifyRegionGrowth = 1.6f;
+/* Intersection over union of the verifying detection and the tracked box
+ * under which the track has drifted; detector boxes alone vary by ~0.7-1. */
+constexpr double kMinVerifyOverlap = 0.4;
 /* Plausible face geometry, in inter-ocular distances: landmark extent, and
  * the distance from the eyes' midpoint to the mouth's centre (frontal ~1.1). */
 constexpr float kMinExtentIod = 1.2f, kMaxExtentIod = 4.5f;
@@ -313,9 +316,12 @@ private:
 		std::optional<cv::Rect> found = detectAt(grey_(region), scale);
 		if (!found)
 			return false;
-		/* The detection must be the tracked face, not another one in the region. */
-		const cv::Point centre = (found->tl() + found->br()) / 2 + region.tl();
-		return box.contains(centre);
+		/* The detection must be the tracked face, not another one in the region,
+		 * and the tracked box must not have slid off it. */
+		const cv::Rect detected = *found + region.tl();
+		const double overlap = (detected & box).area();
+		const double together = static_cast<double>(detected.area()) + box.area() - overlap;
+		return overlap >= kMinVerifyOverlap * together;
 	}
 
 	Verdict check(const FeatureVector &fv, bool tracked) const

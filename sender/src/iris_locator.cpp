@@ -33,7 +33,9 @@ constexpr int kMinContrast = 12;
 /* Iris radius over eye width (an 11.7 mm iris in a ~30 mm eye): the window of
  * the mean-shift steps. */
 constexpr float kIrisRadiusRatio = 0.2f;
-constexpr int kMeanShiftSteps = 4;
+constexpr int kMeanShiftSteps = 6;
+/* Side of the seed window over the iris radius: a square of about the disc's area. */
+constexpr float kSeedWindowRatio = 1.8f;
 /* At least this many pixels must be in the polygon. */
 constexpr int kMinMaskPixels = 20;
 
@@ -42,7 +44,7 @@ float dist(const common::Point &a, const common::Point &b)
 	return std::hypot(a.x - b.x, a.y - b.y);
 }
 
-/* Weighted centroid of the masked pixels darker than thr, optionally within radius r of c. */
+/* Weighted centroid of the masked pixels darker than thr, optionally in a kernel of radius r around c. */
 bool darkCentroid(const cv::Mat &patch, const cv::Mat &mask, int thr, const cv::Point2f *c, float r,
 		  cv::Point2f &out)
 {
@@ -61,12 +63,16 @@ bool darkCentroid(const cv::Mat &patch, const cv::Mat &mask, int thr, const cv::
 		for (int x = x0; x < x1; ++x) {
 			if (!m[x] || p[x] >= thr)
 				continue;
+			double w = thr - p[x];
 			if (c) {
+				/* A kernel falling to zero at r: what lies at the window's
+				 * edge (lashes, lid shadow) barely moves the centre. */
 				const float dx = x - c->x, dy = y - c->y;
-				if (dx * dx + dy * dy > r2)
+				const float d2 = dx * dx + dy * dy;
+				if (d2 >= r2)
 					continue;
+				w *= 1.0f - d2 / r2;
 			}
-			const double w = thr - p[x];
 			sw += w;
 			sx += w * x;
 			sy += w * y;
@@ -169,10 +175,27 @@ common::Point locateIris(const cv::Mat &grey, const common::FeatureVector &fv, b
 		return centre;
 	const int thr = (lo + hi + 1) / 2;
 
-	cv::Point2f c;
-	if (!darkCentroid(patch, mask, thr, nullptr, 0, c))
-		return centre;
+	/* Seed: the window of the iris's size holding the most darkness. A disc
+	 * beats a thin band of lashes or lid shadow there, which a plain centroid
+	 * over the whole eye does not. */
 	const float radius = kIrisRadiusRatio * width * scale;
+	cv::Mat darkness(patch.size(), CV_32FC1, cv::Scalar(0));
+	for (int y = 0; y < patch.rows; ++y) {
+		const uint8_t *p = patch.ptr<uint8_t>(y);
+		const uint8_t *m = mask.ptr<uint8_t>(y);
+		float *d = darkness.ptr<float>(y);
+		for (int x = 0; x < patch.cols; ++x)
+			d[x] = m[x] && p[x] < thr ? static_cast<float>(thr - p[x]) : 0.0f;
+	}
+	const int side = std::max(3, static_cast<int>(std::lround(kSeedWindowRatio * radius)) | 1);
+	cv::boxFilter(darkness, darkness, -1, cv::Size(side, side), cv::Point(-1, -1), false,
+		      cv::BORDER_CONSTANT);
+	double best = 0;
+	cv::Point seed;
+	cv::minMaxLoc(darkness, nullptr, &best, nullptr, &seed, mask);
+	if (!(best > 0))
+		return centre;
+	cv::Point2f c(static_cast<float>(seed.x), static_cast<float>(seed.y));
 	for (int i = 0; i < kMeanShiftSteps; ++i) {
 		cv::Point2f next;
 		if (!darkCentroid(patch, mask, thr, &c, radius, next))

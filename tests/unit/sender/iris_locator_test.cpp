@@ -94,6 +94,22 @@ TEST(IrisLocator, PartlyCoveredIrisStaysClose)
 	EXPECT_LT(distance(p, iris), 1.5f) << p;
 }
 
+TEST(IrisLocator, LashesAndLidShadowDoNotPullIt)
+{
+	/* A dark band of lashes and shadow just under the upper lid, as dark as the iris. */
+	const Point iris(108.0f, 62.0f);
+	SyntheticEye e = drawEye(iris, 36, true);
+	cv::Mat band = cv::Mat::zeros(e.grey.size(), CV_8UC1);
+	cv::line(band, cv::Point(66, 57), cv::Point(85, 45), cv::Scalar(255), 3);
+	cv::line(band, cv::Point(85, 45), cv::Point(115, 45), cv::Scalar(255), 3);
+	cv::line(band, cv::Point(115, 45), cv::Point(134, 57), cv::Scalar(255), 3);
+	e.grey.setTo(cv::Scalar(60), band);
+	bool found = false;
+	const Point p = locateIris(e.grey, e.fv, true, &found);
+	EXPECT_TRUE(found);
+	EXPECT_LT(distance(p, iris), 1.5f) << p;
+}
+
 TEST(IrisLocator, SmallEyeIsUpscaled)
 {
 	/* The same eye at a quarter of the size: 20 px wide. */
