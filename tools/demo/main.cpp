@@ -1,7 +1,9 @@
 /* SPDX-License-Identifier: MIT */
 /* facewire-make-demo: a scripted talking clip from one still photo, for machines with no camera or clip. */
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <string>

@@ -43,7 +43,7 @@ TEXTURE_METRICS = [
 ]
 QUALITY_METRICS = [
     ("psnr_db", "PSNR RGB (dB)"), ("psnr_y_db", "PSNR-Y (dB)"),
-    ("psnr_face_db", "face PSNR (dB)"), ("ssim", "SSIM"),
+    ("psnr_face_db", "face PSNR (dB)"), ("psnr_face_y_db", "face PSNR-Y (dB)"), ("ssim", "SSIM"),
 ]
 MODE_NAMES = [("key", "key (every frame's landmarks)"),
               ("interp", "interp (keyframes + interpolation)"),
@@ -64,7 +64,7 @@ p.note { color: #555; font-size: 0.92em; max-width: 60em; }
 img.plot { max-width: 100%; border: 1px solid #ddd; margin: 0.3em 0; }
 div.row { display: flex; flex-wrap: wrap; gap: 0.5em; }
 div.row img.plot { width: 370px; }
-.frames td { text-align: center; vertical-align: top; }
+.frames td, .frames th { text-align: center; vertical-align: top; }
 .frames img { width: 240px; height: auto; display: block; }
 dl.kv { display: grid; grid-template-columns: max-content auto; gap: 0.15em 1em; }
 dl.kv dt { font-weight: bold; } dl.kv dd { margin: 0; }
@@ -108,6 +108,8 @@ def relative_loss(interp, key):
 
 
 def duration_seconds(doc):
+    if is_number(doc.get("duration_s")) and doc["duration_s"] > 0:
+        return doc["duration_s"]
     frames, fps = doc.get("frames"), doc.get("fps")
     if is_number(frames) and is_number(fps) and fps > 0 and frames > 0:
         return frames / fps
@@ -120,7 +122,9 @@ def facewire_rates(doc):
     dur = duration_seconds(doc)
     wire = mode.get("wire_bytes", {})
     total = wire.get("total")
-    total_kbps = total * 8 / dur / 1000 if is_number(total) and dur else None
+    total_kbps = mode.get("total_kbps")
+    if not is_number(total_kbps):
+        total_kbps = total * 8 / dur / 1000 if is_number(total) and dur else None
     key_kbps = mode.get("keyframe_kbps")
     if not is_number(key_kbps):
         kb = wire.get("keyframes")
@@ -182,6 +186,10 @@ def section_header(page, doc):
     faces = doc.get("faces")
     if isinstance(faces, dict):
         items.append(("faces found / missing", f"{faces.get('found', '–')} / {faces.get('missing', '–')}"))
+        if "base_frame" in faces:
+            items.append(("base (texture) frame", faces["base_frame"]))
+    if doc.get("truncated"):
+        items.append(("truncated", doc.get("truncated_reason", "yes")))
     page.add('<dl class="kv">' + "".join(f"<dt>{esc(k)}</dt><dd>{esc(v)}</dd>" for k, v in items) + "</dl>")
 
 
@@ -233,13 +241,16 @@ def section_volume(page, doc):
     modes = doc.get("modes", {})
     rows = []
     dur = duration_seconds(doc)
-    for name, label in MODE_NAMES[:2]:
-        m = modes.get(name)
+    sources = [(label, modes.get(name)) for name, label in MODE_NAMES[:2]]
+    sources.append((MODE_NAMES[2][1], doc.get("baseline")))
+    for label, m in sources:
         if not isinstance(m, dict) or not any(k in m for k in ("volume_ratio", "wire_bytes", "keyframes")):
             continue
         wire = m.get("wire_bytes", {})
         total = wire.get("total")
-        kbps = total * 8 / dur / 1000 if is_number(total) and dur else None
+        kbps = m.get("total_kbps")
+        if not is_number(kbps):
+            kbps = total * 8 / dur / 1000 if is_number(total) and dur else None
         rows.append([label, num(m.get("keyframes")), num(m.get("volume_ratio"), 3),
                      num(wire.get("texture")), num(wire.get("keyframes")), num(total),
                      num(kbps, 2), num(m.get("keyframe_kbps"), 2)])
@@ -281,11 +292,15 @@ def section_timing(page, doc):
         "keyframe_decision_ns": ("keyframe decision", "ns / frame",
                                  f"paper: {PAPER_KEYFRAME_DECISION_US:g} µs on a Core 2 6420"),
         "reconstruct_ms_per_frame": ("reconstruction", "ms / frame", None),
+        "analysis_track_ms_per_frame": ("landmarks, tracked frames", "ms / frame", None),
+        "analysis_detect_ms_per_frame": ("landmarks, frames with detection", "ms / frame", None),
+        "detector_runs": ("face detector runs", "", None),
     }
     rows = []
     for k, v in timing.items():
         label, unit, paper = labels.get(k, (k, "", None))
-        rows.append([label, num(v, 3), unit, (paper or "", "paper" if paper else None)])
+        rows.append([label, num(v, 3) if not isinstance(v, int) else num(v), unit,
+                     (paper or "", "paper" if paper else None)])
     page.add("<h2>Timing</h2>")
     page.table(["stage", "value", "unit", "reference"], rows)
 
@@ -331,6 +346,8 @@ def plot_sweep(doc, out_dir):
     plots = [("volume_ratio", "volume ratio V (share of frames sent)", "sweep_volume_ratio.png"),
              ("mse1", "MSE1 (interp vs input)", "sweep_mse1.png"),
              ("psnr_face_db", "face PSNR (dB)", "sweep_psnr_face.png")]
+    mode = str(doc.get("settings", {}).get("threshold_mode", "px"))
+    px = mode in ("px", "pixels")
     by_n = {}
     for row in sweep:
         if isinstance(row, dict) and is_number(row.get("threshold")):
@@ -339,17 +356,17 @@ def plot_sweep(doc, out_dir):
     for key, ylabel, name in plots:
         if not any(is_number(r.get(key)) for rows in by_n.values() for r in rows):
             continue
-        fig, ax = plt.subplots(figsize=(6.2, 4.0), dpi=100)
+        fig, ax = plt.subplots(figsize=(4.6, 3.4), dpi=100)
         for n in sorted(by_n, key=lambda v: (v is None, v)):
             rows = sorted((r for r in by_n[n] if is_number(r.get(key))), key=lambda r: r["threshold"])
             if rows:
                 ax.plot([r["threshold"] for r in rows], [r[key] for r in rows], marker="o",
                         label=f"N = {n}")
-        if key == "volume_ratio":
+        if key == "volume_ratio" and px:
             ts = sorted(PAPER_VOLUME)
             ax.plot(ts, [PAPER_VOLUME[t] for t in ts], linestyle="none", marker="*", markersize=12,
                     color="k", label="paper (N = 5)")
-        ax.set_xlabel("threshold")
+        ax.set_xlabel("threshold (px)" if px else "threshold (fraction of inter-ocular distance)")
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=9)
@@ -410,7 +427,7 @@ def section_codecs(page, doc):
         rows.append([str(c.get("encoder", "?")), size, num(c.get("fps"), 1), num(c.get("target_kbps"), 1),
                      num(c.get("actual_kbps"), 2), num(c.get("psnr_y_db"), 2), num(c.get("ssim"), 4),
                      num(c.get("psnr_face_db"), 2), num(c.get("mse1"), 3),
-                     ("ok", None) if good else ("failed", "bad")])
+                     ("ok", None) if good else ("failed: " + str(c.get("error", "?")), "bad")])
     page.table(["encoder", "size", "fps", "target kbit/s", "actual kbit/s", "PSNR-Y", "SSIM",
                 "face PSNR", "MSE1", "status"], rows)
 
@@ -486,7 +503,7 @@ def build(doc, json_dir, out_dir):
         page.add('<div class="row">' + "".join(
             f'<img class="plot" src="{esc(name)}" alt="{esc(label)} vs threshold, one line per lookahead N">'
             for name, label in sweep) + "</div>")
-        page.note("One line per lookahead N; stars are the paper's volume ratios (N = 5).")
+        page.note("One line per lookahead N; stars are the paper's volume ratios (N = 5, pixel thresholds).")
 
     rate = plot_rate_quality(doc, out_dir)
     if rate or doc.get("codecs"):

@@ -91,7 +91,7 @@ def synthetic():
                     "psnr_face_db": 22.0, "mse1": 50.0}
                    for i, e in enumerate(("libx264", "libsvtav1")) for r in (4.0, 8.0, 16.0)]
         + [{"encoder": "libaom-av1", "width": 128, "height": 128, "fps": 7.5, "target_kbps": 4.0,
-            "ok": False}],
+            "ok": False, "error": "encoder not built"}],
         "samples": [{"frame": 10, "input": "frames/000010_input.png", "key": "frames/000010_key.png",
                      "interp": "frames/000010_interp.png", "baseline": "frames/000010_baseline.png"}],
     }
@@ -148,7 +148,7 @@ class ReportTest(unittest.TestCase):
         # Faces, settings, codec failure.
         self.assertIn("298 / 2", page)
         self.assertIn("threshold_mode", page)
-        self.assertIn('<td class="bad">failed</td>', page)
+        self.assertIn('<td class="bad">failed: encoder not built</td>', page)
 
         # Escaped, never raw.
         self.assertNotIn("<script>", page)
@@ -190,6 +190,21 @@ class ReportTest(unittest.TestCase):
                            capture_output=True, text=True, timeout=60)
         self.assertEqual(r.returncode, 1)
         self.assertIn("cannot read", r.stderr)
+
+    def test_eval_extras_preferred(self):
+        # facewire-eval also writes duration_s, total_kbps and nulls for unmeasurable metrics.
+        doc = synthetic()
+        doc["duration_s"] = 20.0
+        doc["modes"]["interp"]["total_kbps"] = 11.5
+        doc["modes"]["interp"]["ssim"] = None
+        doc["per_frame"]["psnr_face_interp"][5] = None
+        doc["faces"]["base_frame"] = 3
+        total, _ = make_report.facewire_rates(doc)
+        self.assertAlmostEqual(total, 11.5)
+        out, page = self.run_script(doc)
+        self.assertIn("<td>11.50</td>", page)
+        self.assertIn("(20.0 s)", page)
+        self.assertIn("base (texture) frame", page)
 
     def test_helpers(self):
         self.assertAlmostEqual(make_report.relative_loss(1.01, 1.0), 1.0)
