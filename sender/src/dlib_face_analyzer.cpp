@@ -41,6 +41,11 @@ constexpr float kVerifyRegionGrowth = 1.6f;
 /* Intersection over union of the verifying detection and the tracked box
  * under which the track has drifted; detector boxes alone vary by ~0.7-1. */
 constexpr double kMinVerifyOverlap = 0.4;
+/* Side of the face thumbnails compared between frames. */
+constexpr int kThumbnailSize = 16;
+/* Mean grey-level change of the thumbnail that triggers a verification at
+ * once: a talking head moves it by ~3-10 levels a frame, a cut far more. */
+constexpr double kMaxAppearanceChange = 30.0;
 /* Plausible face geometry, in inter-ocular distances: landmark extent, and
  * the distance from the eyes' midpoint to the mouth's centre (frontal ~1.1). */
 constexpr float kMinExtentIod = 1.2f, kMaxExtentIod = 4.5f;
@@ -174,6 +179,7 @@ public:
 	void reset() override
 	{
 		tracking_ = false;
+		previousThumb_.release();
 		framesSinceVerify_ = 0;
 	}
 
@@ -196,7 +202,21 @@ private:
 		bool fitted = false;
 		if (tracking_) {
 			result.faceBox = boxFromLandmarks(previous_);
-			if (++framesSinceVerify_ >= config_.verifyInterval && config_.verifyInterval > 0) {
+			bool verifyNow = ++framesSinceVerify_ >= config_.verifyInterval && config_.verifyInterval > 0;
+			/* The predictor fits a plausible mean face to anything, even a
+			 * blank wall: a sudden change of what the box holds (a cut, an
+			 * occlusion, the face gone) is checked at once, not frames later. */
+			thumbnail(result.faceBox, thumb_);
+			if (thumb_.empty() || previousThumb_.empty()) {
+				verifyNow = true;
+			} else {
+				const double change = cv::norm(thumb_, previousThumb_, cv::NORM_L1) / thumb_.total();
+				if (change > kMaxAppearanceChange) {
+					FW_LOG(Analysis, debug, "face box content changed by {:.1f} levels", change);
+					verifyNow = true;
+				}
+			}
+			if (verifyNow) {
 				framesSinceVerify_ = 0;
 				if (!verify(result.faceBox)) {
 					FW_LOG(Analysis, debug, "verification found no face at the tracked box");
@@ -220,6 +240,7 @@ private:
 			if (!box)
 				return result;
 			result.faceBox = *box;
+			thumbnail(result.faceBox, thumb_);
 			fitBox(image, result.faceBox, result.points);
 			const Verdict v = check(result.points, false);
 			if (v != Verdict::Ok) {
@@ -229,6 +250,7 @@ private:
 		}
 
 		result.faceFound = true;
+		std::swap(previousThumb_, thumb_);
 		locateIrises(result);
 		previous_ = result.points;
 		previousIod_ = common::interOcularDistance(result.points);
@@ -243,6 +265,17 @@ private:
 	{
 		const dlib::rectangle rect(box.x, box.y, box.x + box.width - 1, box.y + box.height - 1);
 		predictor_.fit(image, rect, points);
+	}
+
+	/* A tiny grey image of what the box holds, the part inside the frame. */
+	void thumbnail(const cv::Rect &box, cv::Mat &out) const
+	{
+		const cv::Rect inside = box & cv::Rect(0, 0, grey_.cols, grey_.rows);
+		if (inside.width < kThumbnailSize || inside.height < kThumbnailSize) {
+			out.release();
+			return;
+		}
+		cv::resize(grey_(inside), out, cv::Size(kThumbnailSize, kThumbnailSize), 0, 0, cv::INTER_AREA);
 	}
 
 	void locateIrises(AnalysisResult &result) const
@@ -373,6 +406,8 @@ private:
 	/* Per-frame scratch, kept to avoid allocations. */
 	cv::Mat grey_;
 	cv::Mat small_;
+	cv::Mat thumb_;
+	cv::Mat previousThumb_; /* of the last frame with a face */
 };
 
 } /* namespace */

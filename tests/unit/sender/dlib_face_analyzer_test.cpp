@@ -220,6 +220,54 @@ TEST_F(DlibFaceAnalyzerTest, TrackingAgreesWithDetection)
 		    mean, worst, detections, frames);
 }
 
+/* The astronaut's face scaled up to clip size (~180 px) with its centre at (256 + dx, 230 + dy). */
+cv::Mat astronautFrame(const cv::Mat &img, float dx, float dy = 0)
+{
+	constexpr float kScale = 2.0f;
+	const cv::Matx23f m(kScale, 0, 256 + dx - kScale * 223, 0, kScale, 230 + dy - kScale * 127);
+	cv::Mat out;
+	cv::warpAffine(img, out, m, cv::Size(512, 512), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(90, 90, 90));
+	return out;
+}
+
+/* A face that vanishes between two frames (a cut, a hand) gives no ghost shape at once. */
+TEST_F(DlibFaceAnalyzerTest, VanishedFaceIsLostAtOnce)
+{
+	const cv::Mat img = cv::imread(test::kAstronautPath, cv::IMREAD_COLOR);
+	if (img.empty())
+		GTEST_SKIP() << "no astronaut image";
+	const cv::Mat face = astronautFrame(img, 0);
+	ASSERT_TRUE(tracker_->analyze(face).faceFound);
+	ASSERT_TRUE(tracker_->analyze(face).faceFound);
+
+	cv::Mat wall(512, 512, CV_8UC3, cv::Scalar(150, 160, 170));
+	cv::GaussianBlur(astronautFrame(img, 0), wall, cv::Size(0, 0), 40);
+	EXPECT_FALSE(tracker_->analyze(wall).faceFound);
+	EXPECT_FALSE(tracker_->analyze(wall).faceFound);
+	const AnalysisResult back = tracker_->analyze(face);
+	EXPECT_TRUE(back.faceFound);
+	EXPECT_TRUE(back.detectorRan);
+}
+
+/* A face that jumps across the frame is found where it went, not fitted where it was. */
+TEST_F(DlibFaceAnalyzerTest, JumpedFaceIsReDetected)
+{
+	const cv::Mat img = cv::imread(test::kAstronautPath, cv::IMREAD_COLOR);
+	if (img.empty())
+		GTEST_SKIP() << "no astronaut image";
+	const AnalysisResult before = tracker_->analyze(astronautFrame(img, -90, -40));
+	ASSERT_TRUE(before.faceFound);
+	ASSERT_TRUE(tracker_->analyze(astronautFrame(img, -90, -40)).faceFound);
+
+	const AnalysisResult after = tracker_->analyze(astronautFrame(img, 100, 60));
+	ASSERT_TRUE(after.faceFound);
+	EXPECT_TRUE(after.detectorRan);
+	const float iod = common::interOcularDistance(before.points);
+	const Point moved = common::eyeCentre(after.points, true) - common::eyeCentre(before.points, true);
+	EXPECT_NEAR(moved.x, 190.0f, 0.1f * iod);
+	EXPECT_NEAR(moved.y, 100.0f, 0.1f * iod);
+}
+
 /*
  * The astronaut's face scaled up to clip size (~180 px), then slid off the
  * left edge of a 512x512 frame and back. The face must be reported lost
