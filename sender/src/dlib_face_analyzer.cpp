@@ -44,7 +44,8 @@ constexpr double kMinVerifyOverlap = 0.4;
 /* Side of the face thumbnails compared between frames. */
 constexpr int kThumbnailSize = 16;
 /* Mean grey-level change of the thumbnail that triggers a verification at
- * once: a talking head moves it by ~3-10 levels a frame, a cut far more. */
+ * once. On the six clips the change is 1-6 levels a frame (median), up to 29
+ * on fast head moves; a trigger then costs only one cheap verification. */
 constexpr double kMaxAppearanceChange = 30.0;
 /* Plausible face geometry, in inter-ocular distances: landmark extent, and
  * the distance from the eyes' midpoint to the mouth's centre (frontal ~1.1). */
