@@ -190,11 +190,11 @@ private:
 		AnalysisResult result;
 		if (frame.empty())
 			return result;
-		if (frame.type() == CV_8UC3)
+		if (frame.type() == CV_8UC3) {
 			cv::cvtColor(frame, grey_, cv::COLOR_BGR2GRAY);
-		else if (frame.type() == CV_8UC1)
+		} else if (frame.type() == CV_8UC1) {
 			frame.copyTo(grey_);
-		else {
+		} else {
 			FW_LOG(Analysis, warn, "unsupported frame type {}", frame.type());
 			return result;
 		}

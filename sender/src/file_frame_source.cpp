@@ -286,9 +286,9 @@ OpenResult openClip(const std::string &path, double fpsOverride)
 		return common::unexpected(fmt::format("{}: video stream has no frame size", path));
 
 	double fps = cap.get(cv::CAP_PROP_FPS);
-	if (fpsOverride > 0)
+	if (fpsOverride > 0) {
 		fps = fpsOverride;
-	else if (!(fps > 0 && std::isfinite(fps))) {
+	} else if (!(fps > 0 && std::isfinite(fps))) {
 		FW_LOG(Capture, warn, "{}: no frame rate in the stream, assuming {}", path,
 		       kDefaultImageSequenceFps);
 		fps = kDefaultImageSequenceFps;

@@ -15,7 +15,9 @@ struct AnalysisResult {
 	/* 68 dlib landmarks + iris centres (indices 68, 69), full-frame pixels, as in landmarks.h. */
 	common::FeatureVector points{};
 	std::array<bool, 2> irisFound{}; /* false: the iris point fell back to the eye centre */
-	bool detectorRan = false; /* true when this frame ran the HOG detector */
+	/* true when this frame ran the HOG detector on the whole frame (the small
+	 * periodic verification of a tracked face does not count) */
+	bool detectorRan = false;
 	cv::Rect faceBox; /* the box the shape predictor used */
 };
 
