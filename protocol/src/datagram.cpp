@@ -16,8 +16,6 @@ namespace facewire::protocol {
 namespace {
 
 constexpr int64_t kMaxTranslation = (int64_t{ 1 } << 29) - 1;
-constexpr int64_t kMinResidual = -(int64_t{ 1 } << 30);
-constexpr int64_t kMaxResidual = (int64_t{ 1 } << 30) - 1;
 
 bool inCoordRange(int64_t v) { return v >= kCoordMin && v <= kCoordMax; }
 
@@ -157,7 +155,7 @@ bool keyframeValid(const KeyframeMessage &m)
 			if (std::abs(int64_t{ c.tx }) > kMaxTranslation || std::abs(int64_t{ c.ty }) > kMaxTranslation)
 				return false;
 			if (!std::all_of(c.values.begin(), c.values.end(),
-					 [](int32_t v) { return v >= kMinResidual && v <= kMaxResidual; }))
+					 [](int32_t v) { return v >= kMinChainedResidual && v <= kMaxChainedResidual; }))
 				return false;
 		} else {
 			return false;

@@ -34,6 +34,8 @@ Result<KeyframeMessage, EncodeError> KeyframeEncoder::encode(const KeyframeRecor
 	const bool periodic = config_.intraPeriod != 0 && count_ % config_.intraPeriod == 0;
 	const bool intra = !last_ || forceIntra_ || periodic;
 	CodedKeyframe coded = intra ? codeIntra(record) : codePredictive(record, *last_);
+	if (!intra && !predictiveInRange(coded))
+		coded = codeIntra(record);
 
 	sent_.push_front(std::move(coded));
 	while (sent_.size() > config_.redundancy)

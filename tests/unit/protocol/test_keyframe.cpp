@@ -9,6 +9,7 @@
 #include "facewire/protocol/keyframe_decoder.h"
 #include "facewire/protocol/keyframe_encoder.h"
 
+#include "real_keyframes.h"
 #include "synthetic_face.h"
 
 using namespace facewire::protocol;
@@ -45,7 +46,8 @@ TEST(KeyframeCoding, MeanTranslationRoundsHalfUp)
 	EXPECT_EQ(c.reference, 1u);
 	EXPECT_EQ(c.tx, 2);
 	EXPECT_EQ(c.ty, -1);
-	EXPECT_EQ(c.values, (std::vector<int32_t>{ -1, 0, 0, -1 }));
+	/* Residuals r = (-1, 0), (0, -1); chained per axis: x -1, 0 - -1 = 1; y 0, -1 - 0 = -1. */
+	EXPECT_EQ(c.values, (std::vector<int32_t>{ -1, 0, 1, -1 }));
 	auto r = resolveKeyframe(c, &ref);
 	ASSERT_TRUE(r.ok());
 	EXPECT_EQ(*r, cur);
@@ -226,6 +228,8 @@ TEST(KeyframeCodec, EncoderRejectsBadInput)
 /*
  * The size budget: every byte of a KEYFRAME datagram is ~0.07 kbit/s at
  * 9 keyframes/s. Printed for the record; the bounds catch regressions.
+ * Independent per-point noise is the chained residuals' worst case (it
+ * doubles their variance); real motion is correlated, see the next test.
  */
 TEST(KeyframeCodec, SizeOnSyntheticFaces)
 {
@@ -233,7 +237,7 @@ TEST(KeyframeCodec, SizeOnSyntheticFaces)
 		double sigma;
 		int shift;
 		double maxMean;
-	} cases[] = { { 0.5, 3, 52 }, { 1.0, 3, 64 }, { 1.0, 0, 64 }, { 2.0, 3, 80 } };
+	} cases[] = { { 0.5, 3, 58 }, { 1.0, 3, 74 }, { 1.0, 0, 74 }, { 2.0, 3, 90 } };
 	for (const Case &c : cases) {
 		const auto seq = syntheticSequence(300, c.sigma, c.shift, 3);
 		KeyframeEncoder enc({ 70, 0, 1 });
@@ -256,4 +260,23 @@ TEST(KeyframeCodec, SizeOnSyntheticFaces)
 		EXPECT_LE(mean, c.maxMean);
 		EXPECT_LE(intra, 180u);
 	}
+}
+
+/* Real landmark motion between keyframes: where the chained residuals earn their keep. */
+TEST(KeyframeCodec, SizeOnRealKeyframes)
+{
+	KeyframeEncoder enc({ 70, 0, 1 });
+	std::size_t total = 0, n = 0;
+	for (const auto &k : facewire::protocol::testing::kRealKeyframes) {
+		KeyframeRecord r{ static_cast<uint32_t>(k[0]), std::vector<int32_t>(k.begin() + 1, k.end()) };
+		auto m = enc.encode(r);
+		ASSERT_TRUE(m.ok());
+		if (m->records[0].coding == KeyframeCoding::Intra)
+			continue;
+		total += datagramSize(*m);
+		n++;
+	}
+	const double mean = static_cast<double>(total) / n;
+	std::printf("talk_d3 keyframes at 1 px: predictive KEYFRAME %.2f bytes/datagram\n", mean);
+	EXPECT_LE(mean, 70.0);
 }

@@ -12,11 +12,16 @@ namespace facewire::protocol {
 CodedKeyframe codeIntra(const KeyframeRecord &record);
 
 /*
- * Residuals against ref after removing the mean translation
+ * Residuals r against ref after removing the mean translation
  * t = floor((2 * sum(d) + P) / (2 * P)) per axis, d = record - ref
- * (the mean rounded half up). Both must hold the same number of coordinates.
+ * (the mean rounded half up), chained: value i = r_i - r_{i-2} (the same
+ * axis of the previous point; r_{-2} = r_{-1} = 0). Both must hold the same
+ * number of coordinates. predictiveInRange() tells whether the values fit
+ * the wire; absurd coordinates may not, and are then sent intra.
  */
 CodedKeyframe codePredictive(const KeyframeRecord &record, const KeyframeRecord &ref);
+
+bool predictiveInRange(const CodedKeyframe &coded);
 
 /*
  * The absolute record of a coded one. ref is the record the predictive form

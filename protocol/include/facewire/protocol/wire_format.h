@@ -72,6 +72,9 @@ inline constexpr unsigned kAnchorBits = 29;
 /* Quantised coordinates must lie in [kCoordMin, kCoordMax]. */
 inline constexpr int32_t kCoordMin = -(1 << (kAnchorBits - 1));
 inline constexpr int32_t kCoordMax = (1 << (kAnchorBits - 1)) - 1;
+/* Range of a PREDICTIVE record's chained residuals (section 5.3); outside it the sender codes intra. */
+inline constexpr int32_t kMinChainedResidual = -(1 << 30);
+inline constexpr int32_t kMaxChainedResidual = (1 << 30) - 1;
 
 /* BYE body: last frame (4), reason (1). */
 inline constexpr std::size_t kByeBodySize = 5;
