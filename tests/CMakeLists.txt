@@ -27,3 +27,17 @@ if(FACEWIRE_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
 endif()
+
+# The eval tool's testable pieces (codec comparison, the wire link).
+file(GLOB tool_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/tools/*.cpp)
+if(tool_test_sources)
+  add_executable(facewire_unit_tools ${tool_test_sources}
+    ${CMAKE_SOURCE_DIR}/tools/eval/codec_compare.cpp
+    ${CMAKE_SOURCE_DIR}/tools/eval/wire_link.cpp)
+  target_include_directories(facewire_unit_tools PRIVATE ${CMAKE_SOURCE_DIR}/tools/eval)
+  target_link_libraries(facewire_unit_tools PRIVATE facewire_sender facewire_common facewire_protocol
+    GTest::gtest GTest::gmock GTest::gtest_main)
+  target_compile_definitions(facewire_unit_tools PRIVATE
+    FACEWIRE_SHARED_DIR="${FACEWIRE_SHARED_DIR}" FACEWIRE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  gtest_discover_tests(facewire_unit_tools DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+endif()

@@ -1,0 +1,38 @@
+/* SPDX-License-Identifier: MIT */
+/* facewire-eval's settings, one aggregate with the defaults the paper used. */
+#pragma once
+
+#include <string>
+
+#include "facewire/common/keyframe_selector.h"
+
+namespace facewire::tools {
+
+struct EvalOptions {
+	std::string input;
+	/* 0: every frame of the clip. */
+	int maxFrames = 0;
+	common::SelectorConfig selector{ 5, 4.0f, common::ThresholdMode::Pixels };
+	/*
+	 * 1 px: its 0.29 px RMS rounding error is far below the detector's own
+	 * 0.8-2.5 px jitter (talk_d3: MSE1 645.2 at 1 px vs 645.7 at 0.5 px),
+	 * and each halving of the step costs 1 bit per coordinate, 140 a keyframe.
+	 */
+	float quantStep = 1.0f;
+	/* JPEG quality of the base texture; 85 keeps a 512x512 face at ~20-30 KB. */
+	int textureQuality = 85;
+	std::string mesh = "builtin";
+	std::string candidePath;
+	std::string modelPath = "/usr/share/dlib/shape_predictor_68_face_landmarks.dat";
+	double detectScale = 0.5;
+	std::string jsonPath;
+	std::string reportDir;
+	std::string videoPath;
+	std::string dumpKeyframesPath;
+	std::string landmarksPath;
+	bool sweep = false;
+	bool compareCodecs = false;
+	bool progress = true;
+};
+
+} /* namespace facewire::tools */

@@ -1,0 +1,145 @@
+/* SPDX-License-Identifier: MIT */
+/* The eval's link: sender-side encoders, real datagram bytes, receiver-side decoders. */
+#include "wire_link.h"
+
+#include <cmath>
+#include <numeric>
+
+#include <fmt/format.h>
+
+#include "facewire/common/quantization.h"
+#include "facewire/protocol/datagram.h"
+#include "facewire/protocol/keyframe_decoder.h"
+#include "facewire/protocol/keyframe_encoder.h"
+#include "facewire/protocol/texture_fragmenter.h"
+#include "facewire/protocol/texture_reassembler.h"
+
+namespace facewire::tools {
+
+namespace {
+
+/* Frame rate as a fraction: 30000/1001 and 25/1 survive exactly. */
+void frameRate(double fps, uint32_t &num, uint32_t &den)
+{
+	den = std::abs(fps - std::round(fps)) < 1e-6 ? 1 : 1001;
+	num = static_cast<uint32_t>(std::lround(fps * den));
+}
+
+} /* namespace */
+
+common::Result<WireResult, std::string> transmit(const WireSetup &setup, std::span<const uint8_t> texture,
+						 const std::vector<sender::Keyframe> &keyframes)
+{
+	WireResult out;
+	protocol::DatagramHeader header;
+	header.session = 0x46570001; /* any value: the eval runs one session */
+	header.sequence = 1;
+
+	/* Sender side. */
+	auto fragmenter = protocol::TextureFragmenter::create(
+		std::vector<uint8_t>(texture.begin(), texture.end()), protocol::TextureCodec::Jpeg);
+	if (!fragmenter)
+		return common::unexpected(fmt::format("texture: {}", protocol::toString(fragmenter.error())));
+
+	protocol::SessionParams session;
+	session.width = static_cast<uint16_t>(setup.width);
+	session.height = static_cast<uint16_t>(setup.height);
+	frameRate(setup.fps, session.frameRateNum, session.frameRateDen);
+	session.quantStep = static_cast<uint16_t>(std::lround(setup.quantStep * 1024.0f));
+	session.lookahead = static_cast<uint8_t>(setup.selector.lookahead);
+	session.thresholdMode = setup.selector.mode == common::ThresholdMode::Pixels
+					? protocol::ThresholdMode::Pixels
+					: protocol::ThresholdMode::RelativeIod;
+	session.threshold = static_cast<uint32_t>(std::lround(setup.selector.threshold * protocol::kThresholdUnitsPerUnit));
+	session.baseFrame = static_cast<uint32_t>(setup.baseFrame);
+	fragmenter->describe(session);
+
+	std::vector<std::pair<protocol::MessageType, std::vector<uint8_t>>> wire;
+	auto send = [&](const protocol::Message &m) -> std::string {
+		auto bytes = protocol::encodeDatagram(header, m);
+		if (!bytes)
+			return protocol::toString(bytes.error());
+		++header.sequence;
+		wire.emplace_back(protocol::messageType(m), std::move(*bytes));
+		return {};
+	};
+
+	if (auto err = send(session); !err.empty())
+		return common::unexpected("SESSION: " + err);
+	for (uint16_t i = 0; i < fragmenter->fragmentCount(); ++i)
+		if (auto err = send(fragmenter->fragment(i)); !err.empty())
+			return common::unexpected("BASE_TEXTURE: " + err);
+
+	protocol::KeyframeEncoder encoder;
+	for (const auto &k : keyframes) {
+		protocol::KeyframeRecord record;
+		record.frame = static_cast<uint32_t>(k.frame);
+		record.coords = common::quantise(k.points, setup.quantStep);
+		auto msg = encoder.encode(record);
+		if (!msg)
+			return common::unexpected(fmt::format("KEYFRAME {}: {}", k.frame, protocol::toString(msg.error())));
+		if (auto err = send(*msg); !err.empty())
+			return common::unexpected("KEYFRAME: " + err);
+	}
+	protocol::Bye bye;
+	bye.lastFrame = keyframes.empty() ? 0 : static_cast<uint32_t>(keyframes.back().frame);
+	if (auto err = send(bye); !err.empty())
+		return common::unexpected("BYE: " + err);
+
+	/* Receiver side: only the bytes cross. */
+	protocol::TextureReassembler reassembler;
+	protocol::KeyframeDecoder decoder;
+	bool sessionSeen = false, byeSeen = false;
+	for (const auto &[type, bytes] : wire) {
+		auto dg = protocol::decodeDatagram(bytes);
+		if (!dg)
+			return common::unexpected(fmt::format("receiver: {}", protocol::toString(dg.error())));
+		switch (type) {
+		case protocol::MessageType::Session: {
+			out.stats.sessionBytes += bytes.size();
+			++out.stats.sessionDatagrams;
+			const auto &s = std::get<protocol::SessionParams>(dg->message);
+			if (!(s == session))
+				return common::unexpected(std::string("receiver: SESSION differs from what was sent"));
+			if (auto r = reassembler.begin(s); !r)
+				return common::unexpected(fmt::format("receiver: {}", protocol::toString(r.error())));
+			sessionSeen = true;
+			break;
+		}
+		case protocol::MessageType::BaseTexture: {
+			out.stats.textureBytes += bytes.size();
+			++out.stats.textureDatagrams;
+			if (auto r = reassembler.add(std::get<protocol::TextureFragment>(dg->message)); !r)
+				return common::unexpected(fmt::format("receiver: texture: {}", protocol::toString(r.error())));
+			break;
+		}
+		case protocol::MessageType::Keyframe: {
+			out.stats.keyframeBytes += bytes.size();
+			++out.stats.keyframeDatagrams;
+			out.keyframeDatagrams.push_back(bytes);
+			auto records = decoder.decode(std::get<protocol::KeyframeMessage>(dg->message));
+			if (!records)
+				return common::unexpected(fmt::format("receiver: keyframe: {}", protocol::toString(records.error())));
+			for (auto &r : *records)
+				out.keyframes.push_back({ static_cast<int64_t>(r.frame), std::move(r.coords) });
+			break;
+		}
+		case protocol::MessageType::Bye:
+			out.stats.byeBytes += bytes.size();
+			++out.stats.byeDatagrams;
+			byeSeen = true;
+			break;
+		default:
+			return common::unexpected(std::string("receiver: unexpected message type"));
+		}
+	}
+	if (!sessionSeen || !byeSeen || !reassembler.complete())
+		return common::unexpected(std::string("receiver: session incomplete"));
+	out.texture.assign(reassembler.bytes().begin(), reassembler.bytes().end());
+	if (out.keyframes.size() != keyframes.size())
+		return common::unexpected(fmt::format("receiver: {} of {} keyframes decoded", out.keyframes.size(),
+						      keyframes.size()));
+	return out;
+}
+
+} /* namespace facewire::tools */
