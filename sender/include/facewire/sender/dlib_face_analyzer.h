@@ -29,7 +29,8 @@ struct DlibAnalyzerConfig {
 	 * 80 px HOG window keeps it under a millisecond. */
 	int verifyFaceSize = 96;
 	/* Lost when more than this fraction of the 68 landmarks is outside the
-	 * frame: the predictor always returns a shape, even for half a face. */
+	 * frame: the predictor always returns a shape, even for half a face.
+	 * Below it, points outside the frame are returned where they fell. */
 	double maxOutsideFraction = 0.25;
 	/* Drift when the inter-ocular distance changes by more than this between
 	 * two tracked frames: real zoom is far slower at 25-30 fps. */
