@@ -45,6 +45,12 @@ struct DlibAnalyzerConfig {
  * Loads the shape model (~95 MB, ~1 s) once and returns an analyzer that owns
  * it. Errors: missing, unreadable or corrupt model, bad scales.
  * Thread-compatible: one analyzer per thread.
+ *
+ * Landmarks are sub-pixel at no cost: the analyzer runs dlib's own cascade on
+ * the same model but keeps the positions as floats, where dlib's
+ * full_object_detection rounds them to integer pixels (they round to dlib's).
+ * Per frame: detection 1/2-scale HOG + predictor, ~9 ms at 512x512; tracked,
+ * ~2.6 ms median (one core).
  */
 common::Result<std::unique_ptr<FaceAnalyzer>, std::string>
 createDlibAnalyzer(const DlibAnalyzerConfig &config = {});
