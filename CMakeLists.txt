@@ -41,6 +41,8 @@ endfunction()
 
 if(FACEWIRE_FUZZ)
   add_subdirectory(protocol)
+  # The library under test is instrumented too, or coverage and ASan would not see it.
+  target_compile_options(facewire_protocol PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
   add_subdirectory(tests/fuzz)
   return()
 endif()

@@ -41,3 +41,10 @@ if(tool_test_sources)
     FACEWIRE_SHARED_DIR="${FACEWIRE_SHARED_DIR}" FACEWIRE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   gtest_discover_tests(facewire_unit_tools DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 endif()
+
+# The report script's own tests, with Debian's python3 (matplotlib lives there).
+if(EXISTS /usr/bin/python3)
+  add_test(NAME report_script
+    COMMAND /usr/bin/python3 -m unittest discover -s ${CMAKE_SOURCE_DIR}/tools/report -p "test_*.py")
+  set_tests_properties(report_script PROPERTIES LABELS unit)
+endif()

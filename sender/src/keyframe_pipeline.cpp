@@ -17,6 +17,12 @@ KeyframePipeline::KeyframePipeline(const common::SelectorConfig &config, Keyfram
 void KeyframePipeline::push(int64_t frame, bool faceFound, const common::FeatureVector &points,
 			    std::vector<Keyframe> &out)
 {
+	push(frame, faceFound, points, points, out);
+}
+
+void KeyframePipeline::push(int64_t frame, bool faceFound, const common::FeatureVector &points,
+			    const common::FeatureVector &selectionPoints, std::vector<Keyframe> &out)
+{
 	if (!faceFound) {
 		if (auto d = selector_.flush())
 			emit(*d, out);
@@ -33,8 +39,8 @@ void KeyframePipeline::push(int64_t frame, bool faceFound, const common::Feature
 	if (recent_.size() > keep_)
 		recent_.pop_front();
 
-	if (auto d = selector_.push(frame, common::computeCriteria(points),
-				    common::interOcularDistance(points)))
+	if (auto d = selector_.push(frame, common::computeCriteria(selectionPoints),
+				    common::interOcularDistance(selectionPoints)))
 		emit(*d, out);
 }
 

@@ -9,19 +9,6 @@
 #include "facewire/protocol/keyframe_decoder.h"
 #include "facewire/protocol/texture_reassembler.h"
 
-/*
- * The fuzz build compiles facewire_protocol without -fsanitize=fuzzer, so its
- * code would be invisible to coverage and ASan. Compiling the decoder's
- * sources into this target instruments them; the archive's copies are then
- * never pulled in by the linker.
- */
-#include "../../protocol/src/crc32c.cpp"
-#include "../../protocol/src/datagram.cpp"
-#include "../../protocol/src/errors.cpp"
-#include "../../protocol/src/keyframe_coding.cpp"
-#include "../../protocol/src/keyframe_decoder.cpp"
-#include "../../protocol/src/texture_reassembler.cpp"
-
 using namespace facewire::protocol;
 
 namespace {

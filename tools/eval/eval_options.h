@@ -5,6 +5,7 @@
 #include <string>
 
 #include "facewire/common/keyframe_selector.h"
+#include "facewire/common/landmark_filter.h"
 
 namespace facewire::tools {
 
@@ -21,6 +22,11 @@ struct EvalOptions {
 	float quantStep = 1.0f;
 	/* JPEG quality of the base texture; 85 keeps a 512x512 face at ~20-30 KB. */
 	int textureQuality = 85;
+	/* Smooth landmark jitter before keyframe selection (our analysis; --no-smooth is the raw detector). */
+	bool smooth = true;
+	/* Smooth only what the selector sees and send the raw points: fewer keyframes, no lag. */
+	bool smoothSelectionOnly = false;
+	common::LandmarkFilterConfig filter;
 	std::string mesh = "builtin";
 	std::string candidePath;
 	std::string modelPath = "/usr/share/dlib/shape_predictor_68_face_landmarks.dat";

@@ -71,6 +71,7 @@ common::Result<ClipData, std::string> loadAndAnalyse(const EvalOptions &options)
 
 	sender::Frame frame;
 	std::optional<cv::Rect> lastBox;
+	common::LandmarkFilter filter(options.filter);
 	while (limit < 0 || static_cast<int64_t>(clip.frames.size()) < limit) {
 		const sender::ReadStatus st = (*source)->read(frame);
 		if (st == sender::ReadStatus::End)
@@ -100,8 +101,12 @@ common::Result<ClipData, std::string> loadAndAnalyse(const EvalOptions &options)
 			if (clip.baseFrame < 0)
 				clip.baseFrame = static_cast<int64_t>(clip.frames.size());
 			lastBox = clipRect(common::landmarkBox(r.points, 0.1f), clip.size);
+			clip.points.push_back(options.smooth ? filter.filter(r.points, static_cast<float>(1.0 / clip.fps))
+							     : r.points);
 		} else {
 			++clip.facesMissing;
+			filter.reset();
+			clip.points.push_back(r.points);
 		}
 		clip.faceBoxes.push_back(lastBox.value_or(cv::Rect()));
 		clip.analysis.push_back(r);
@@ -182,7 +187,9 @@ common::Result<ModeResult, std::string> runMode(const ClipData &clip, const Base
 	for (std::size_t f = 0; f < clip.frames.size(); ++f) {
 		const auto &a = clip.analysis[f];
 		const auto t0 = Clock::now();
-		pipeline.push(static_cast<int64_t>(f), a.faceFound, a.points, keys);
+		/* Selection always sees the smoothed points; what is sent may be the raw ones. */
+		const common::FeatureVector &sent = options.smoothSelectionOnly ? a.points : clip.points[f];
+		pipeline.push(static_cast<int64_t>(f), a.faceFound, sent, clip.points[f], keys);
 		if (a.faceFound)
 			out.decisionNs.push_back(
 				std::chrono::duration<double, std::nano>(Clock::now() - t0).count());

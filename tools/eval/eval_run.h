@@ -24,6 +24,8 @@ struct ClipData {
 	std::vector<cv::Mat> frames;
 	std::vector<common::ReferenceFrame> refs;
 	std::vector<sender::AnalysisResult> analysis;
+	/* What the sender sends: the analysis' points, smoothed unless --no-smooth. */
+	std::vector<common::FeatureVector> points;
 	/* Landmark box + 10% of the input's face, held over frames without one. */
 	std::vector<cv::Rect> faceBoxes;
 	std::vector<double> analysisMs;

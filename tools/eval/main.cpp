@@ -140,6 +140,13 @@ int main(int argc, char **argv)
 		->check(CLI::Range(1.0 / 64, 8.0))->capture_default_str();
 	app.add_option("--texture-quality", opt.textureQuality, "JPEG quality of the base texture")
 		->check(CLI::Range(1, 100))->capture_default_str();
+	app.add_flag("!--no-smooth", opt.smooth, "Send the detector's raw landmarks (no One-Euro smoothing)");
+	app.add_flag("--smooth-selection-only", opt.smoothSelectionOnly,
+		     "Smooth only the points the keyframe selector sees; send the raw ones");
+	app.add_option("--smooth-cutoff", opt.filter.minCutoffHz, "One-Euro minimum cut-off, Hz")
+		->check(CLI::Range(0.01, 100.0))->capture_default_str();
+	app.add_option("--smooth-beta", opt.filter.beta, "One-Euro speed coefficient, 1/px")
+		->check(CLI::Range(0.0, 10.0))->capture_default_str();
 	app.add_option("--mesh", opt.mesh, "builtin or candide3")->check(CLI::IsMember({ "builtin", "candide3" }))->capture_default_str();
 	app.add_option("--candide", opt.candidePath, "CANDIDE-3 .wfm file (with --mesh candide3)");
 	app.add_option("--model", opt.modelPath, "dlib 68-point shape predictor")->capture_default_str();
@@ -154,7 +161,12 @@ int main(int argc, char **argv)
 	app.add_flag("--compare-codecs", opt.compareCodecs, "Encode the clip with x264/AV1 at the same bits and score them");
 	app.add_flag("--quiet,-q", quiet, "No progress lines");
 	app.add_option("--log-level", logLevel, "trace, debug, info, warn, error, off")->capture_default_str();
-	CLI11_PARSE(app, argc, argv);
+	try {
+		app.parse(argc, argv);
+	} catch (const CLI::ParseError &e) {
+		/* --help exits 0; every malformed command line is one documented code. */
+		return app.exit(e) == 0 ? 0 : kExitUsage;
+	}
 
 	opt.progress = !quiet;
 	opt.selector.mode = thresholdMode == "px" ? common::ThresholdMode::Pixels : common::ThresholdMode::InterOcular;
@@ -268,6 +280,10 @@ int main(int argc, char **argv)
 		{ "quant_step", opt.quantStep },
 		{ "texture_quality", opt.textureQuality },
 		{ "mesh", opt.mesh },
+		{ "smooth", opt.smooth },
+		{ "smooth_selection_only", opt.smoothSelectionOnly },
+		{ "smooth_cutoff_hz", opt.filter.minCutoffHz },
+		{ "smooth_beta", opt.filter.beta },
 		{ "detect_scale", opt.detectScale },
 	};
 	out["faces"] = { { "found", clip.facesFound }, { "missing", clip.facesMissing },

@@ -70,3 +70,16 @@ TEST(KeyframePipeline, FaceGapClosesAndReopensARun)
 	p.finish(out);
 	EXPECT_EQ(frames(out), (std::vector<int64_t>{ 0, 2, 5, 7 }));
 }
+
+TEST(KeyframePipeline, SelectsOnOnePointSetAndSendsAnother)
+{
+	/* The selection points reverse at frame 3; the sent points never move. */
+	KeyframePipeline p({ 5, 4.0f, common::ThresholdMode::Pixels }, KeyframeMode::Interp);
+	std::vector<Keyframe> out;
+	const float mouth[] = { 2, 4, 8, 14, 6, 2 };
+	for (int f = 0; f < 6; ++f)
+		p.push(f, true, face(2, 100.0f + static_cast<float>(f)), face(mouth[f]), out);
+	ASSERT_GE(out.size(), 2u);
+	EXPECT_EQ(out[1].frame, 3);
+	EXPECT_EQ(out[1].points[0].x, face(2, 103.0f)[0].x);
+}

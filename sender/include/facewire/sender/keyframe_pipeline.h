@@ -39,6 +39,9 @@ public:
 	/* Feeds frame `frame`; appends the keyframes this frame decided to `out`. */
 	void push(int64_t frame, bool faceFound, const common::FeatureVector &points,
 		  std::vector<Keyframe> &out);
+	/* As above, with the criteria measured on selectionPoints but points sent. */
+	void push(int64_t frame, bool faceFound, const common::FeatureVector &points,
+		  const common::FeatureVector &selectionPoints, std::vector<Keyframe> &out);
 
 	/* End of stream: the last face frame becomes a keyframe if it is not one. */
 	void finish(std::vector<Keyframe> &out);
