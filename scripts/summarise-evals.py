@@ -71,6 +71,35 @@ def main(paths):
         print(f"| {name} | {t['analysis_ms_per_frame']:.2f} | {t['analysis_track_ms_per_frame']:.2f} | "
               f"{t['analysis_detect_ms_per_frame']:.2f} | {t['detector_runs']} | {t['keyframe_decision_ns']:.0f} | "
               f"{t['reconstruct_ms_per_frame']:.2f} |")
+    if any("codecs" in j for _, j in runs):
+        print()
+        print("Conventional codecs at facewire's bits: per budget, each encoder's best variant "
+              "(size/fps) by PSNR-Y among those within 10% of the target rate, vs facewire interp:")
+        print()
+        print("| clip | budget | target kbit/s | facewire PSNR-Y / face PSNR / SSIM | "
+              "x264 best: variant, kbit/s, PSNR-Y / face PSNR / SSIM | AV1 best: variant, kbit/s, PSNR-Y / face PSNR / SSIM |")
+        print("|---|---|---|---|---|---|")
+        for name, j in runs:
+            if "codecs" not in j:
+                continue
+            i = j["modes"]["interp"]
+            for budget in ("total", "keyframes"):
+                rows = [c for c in j["codecs"] if c.get("budget", "total") == budget and c["ok"]]
+                if not rows:
+                    continue
+                target = rows[0]["target_kbps"]
+                cells = []
+                for enc in (("libx264",), ("libsvtav1", "libaom-av1")):
+                    cand = [c for c in rows if c["encoder"] in enc and c["actual_kbps"] <= 1.1 * target]
+                    if not cand:
+                        low = min((c for c in rows if c["encoder"] in enc), key=lambda c: c["actual_kbps"], default=None)
+                        cells.append("none within budget" + (f" (lowest {low['actual_kbps']:.1f})" if low else ""))
+                        continue
+                    b = max(cand, key=lambda c: c["psnr_y_db"] or 0)
+                    cells.append(f"{b['encoder']} {b['width']}px {b['fps']:g} fps, {b['actual_kbps']:.1f}, "
+                                 f"{fmt(b['psnr_y_db'], 2)} / {fmt(b['psnr_face_db'], 2)} / {fmt(b['ssim'])}")
+                print(f"| {name} | {budget} | {target:.2f} | {fmt(i['psnr_y_db'], 2)} / {fmt(i['psnr_face_db'], 2)} / "
+                      f"{fmt(i['ssim'])} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

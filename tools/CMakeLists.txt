@@ -13,3 +13,10 @@ if(demo_sources)
   target_link_libraries(facewire-make-demo PRIVATE facewire_common
     opencv_videoio opencv_imgcodecs dlib::dlib CLI11::CLI11 spdlog::spdlog)
 endif()
+
+# facewire-impair: the userspace impairment relay (loss, reordering, duplicates, delay, corruption).
+file(GLOB impair_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/impair/*.cpp)
+if(impair_sources AND TARGET facewire_transport)
+  add_executable(facewire-impair ${impair_sources})
+  target_link_libraries(facewire-impair PRIVATE facewire_transport facewire_common CLI11::CLI11 spdlog::spdlog)
+endif()

@@ -41,6 +41,12 @@ json number(double v)
 	return std::isfinite(v) ? json(v) : json(nullptr);
 }
 
+/* Float settings as the user typed them (0.01, not 0.0099999998). */
+double rounded(float v)
+{
+	return std::round(static_cast<double>(v) * 1e6) / 1e6;
+}
+
 json metricsJson(const common::FrameMetrics &m)
 {
 	return {
@@ -275,15 +281,15 @@ int main(int argc, char **argv)
 		out["truncated_reason"] = clip.truncatedReason;
 	out["settings"] = {
 		{ "lookahead", opt.selector.lookahead },
-		{ "threshold", opt.selector.threshold },
+		{ "threshold", rounded(opt.selector.threshold) },
 		{ "threshold_mode", thresholdModeName(opt.selector.mode) },
-		{ "quant_step", opt.quantStep },
+		{ "quant_step", rounded(opt.quantStep) },
 		{ "texture_quality", opt.textureQuality },
 		{ "mesh", opt.mesh },
 		{ "smooth", opt.smooth },
 		{ "smooth_selection_only", opt.smoothSelectionOnly },
-		{ "smooth_cutoff_hz", opt.filter.minCutoffHz },
-		{ "smooth_beta", opt.filter.beta },
+		{ "smooth_cutoff_hz", rounded(opt.filter.minCutoffHz) },
+		{ "smooth_beta", rounded(opt.filter.beta) },
 		{ "detect_scale", opt.detectScale },
 	};
 	out["faces"] = { { "found", clip.facesFound }, { "missing", clip.facesMissing },
@@ -344,7 +350,7 @@ int main(int argc, char **argv)
 					fmt::print(stderr, "facewire-eval: sweep: {}\n", r.error());
 					return kExitFailed;
 				}
-				sweep.push_back({ { "lookahead", lookahead }, { "threshold", sc.threshold },
+				sweep.push_back({ { "lookahead", lookahead }, { "threshold", rounded(sc.threshold) },
 						  { "volume_ratio", r->volumeRatio }, { "mse1", number(r->summary.mean.mse1) },
 						  { "psnr_face_db", number(r->summary.mean.psnrFaceDb) },
 						  { "ssim", number(r->summary.mean.ssim) },
@@ -358,29 +364,40 @@ int main(int argc, char **argv)
 	}
 
 	if (opt.compareCodecs) {
-		const double target = out["modes"]["interp"]["total_kbps"].get<double>();
+		/*
+		 * Two budgets: the interp mode's total bits (texture included: what a
+		 * short call costs) and its keyframe stream alone (what a long call
+		 * costs once the texture has arrived).
+		 */
+		const std::pair<const char *, double> budgets[] = {
+			{ "total", out["modes"]["interp"]["total_kbps"].get<double>() },
+			{ "keyframes", interp->keyframeKbps },
+		};
 		const fs::path work = fs::temp_directory_path() / fmt::format("facewire-codecs-{}", getpid());
 		fs::create_directories(work);
-		if (opt.progress)
-			FW_LOG(Eval, info, "codecs at {:.2f} kbit/s", target);
-		const auto results = compareCodecs(clip.frames, clip.fps, target, clip.faceBoxes,
-						   defaultCodecVariants(), work.string());
+		json codecs = json::array();
+		for (const auto &[budget, target] : budgets) {
+			if (opt.progress)
+				FW_LOG(Eval, info, "codecs at {:.2f} kbit/s ({} budget)", target, budget);
+			const auto results = compareCodecs(clip.frames, clip.fps, target, clip.faceBoxes,
+							   defaultCodecVariants(), work.string());
+			for (const auto &c : results) {
+				json cj = metricsJson(c.mean);
+				cj["budget"] = budget;
+				cj["encoder"] = c.encoder;
+				cj["width"] = c.width;
+				cj["height"] = c.height;
+				cj["fps"] = c.fps;
+				cj["target_kbps"] = c.targetKbps;
+				cj["actual_kbps"] = c.actualKbps;
+				cj["ok"] = c.ok;
+				if (!c.ok)
+					cj["error"] = c.error;
+				codecs.push_back(cj);
+			}
+		}
 		std::error_code ec;
 		fs::remove_all(work, ec);
-		json codecs = json::array();
-		for (const auto &c : results) {
-			json cj = metricsJson(c.mean);
-			cj["encoder"] = c.encoder;
-			cj["width"] = c.width;
-			cj["height"] = c.height;
-			cj["fps"] = c.fps;
-			cj["target_kbps"] = c.targetKbps;
-			cj["actual_kbps"] = c.actualKbps;
-			cj["ok"] = c.ok;
-			if (!c.ok)
-				cj["error"] = c.error;
-			codecs.push_back(cj);
-		}
 		out["codecs"] = codecs;
 	}
 
