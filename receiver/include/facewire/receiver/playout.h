@@ -1,0 +1,66 @@
+/* SPDX-License-Identifier: MIT */
+/* The receiver's frame clock: which frame numbers are due, each exactly once, in order. */
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+namespace facewire::receiver {
+
+using PlayoutTime = std::chrono::steady_clock::time_point;
+
+struct PlayoutConfig {
+	double fps = 30.0;
+	/*
+	 * How far playout runs behind the sender's capture clock. It must cover
+	 * the selector's lookahead (a frame can only be interpolated once the
+	 * next keyframe, up to N frames later, has arrived) plus network jitter:
+	 * N / fps + a jitter allowance.
+	 */
+	std::chrono::microseconds delay{ 250000 };
+	/* After this long without any keyframe the clock stops: nothing is due until one arrives. */
+	std::chrono::microseconds idleStop{ 2000000 };
+};
+
+/*
+ * Frame f of the sender was captured at capture0 + f / fps. The receiver
+ * cannot read the sender's clock, so it estimates capture0 from arrivals:
+ * the earliest (arrival - f / fps) seen, since a datagram can be late but
+ * never early. Frame f is due at capture0 + f / fps + delay.
+ *
+ * due() hands out every frame number from the first keyframe on exactly
+ * once and in order, however late the call: a late or lost keyframe never
+ * stalls playout (the caller renders what the feature track has: an
+ * interpolation, or the last keyframe held) and never makes it skip.
+ * reset() starts over, e.g. for a new session.
+ */
+class Playout
+{
+public:
+	explicit Playout(const PlayoutConfig &config);
+
+	void onKeyframe(int64_t frame, PlayoutTime arrival);
+
+	/* Frame numbers due at `now` and not handed out yet, oldest first. */
+	std::vector<int64_t> due(PlayoutTime now);
+
+	/* When the next frame falls due (to sleep until), if the clock runs. */
+	std::optional<PlayoutTime> nextDue() const;
+
+	void reset();
+
+	/* The next frame number due() will hand out; -1 before the first keyframe. */
+	int64_t nextFrame() const { return next_; }
+
+private:
+	PlayoutTime dueTime(int64_t frame) const;
+
+	PlayoutConfig config_;
+	std::optional<PlayoutTime> capture0_;
+	PlayoutTime lastArrival_{};
+	int64_t next_ = -1;
+};
+
+} /* namespace facewire::receiver */
