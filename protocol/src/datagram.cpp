@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* Header, the four v1 messages and the trailer, in docs/protocol.md order. */
+/* Header, the seven messages and the trailer, in docs/protocol.md order. */
 #include "facewire/protocol/datagram.h"
 
 #include <algorithm>
@@ -320,6 +320,109 @@ Result<Message, DecodeError> decodeBye(ByteReader &r)
 	return Message{ b };
 }
 
+/* ---- NACK ------------------------------------------------------------- */
+
+bool nackValid(const Nack &n)
+{
+	if (n.fragmentCount == 0 || n.ranges.empty() || n.ranges.size() > kMaxNackRanges)
+		return false;
+	/* At least one index between ranges: adjacent ones must be merged. */
+	uint32_t next = 0;
+	for (const NackRange &r : n.ranges) {
+		if (r.length == 0 || r.first < next || uint32_t{ r.first } + r.length > n.fragmentCount)
+			return false;
+		next = uint32_t{ r.first } + r.length + 1;
+	}
+	return true;
+}
+
+void encodeNack(ByteWriter &w, const Nack &n)
+{
+	w.u16(n.fragmentCount);
+	w.u8(static_cast<uint8_t>(n.ranges.size()));
+	for (const NackRange &r : n.ranges) {
+		w.u16(r.first);
+		w.u16(r.length);
+	}
+}
+
+Result<Message, DecodeError> decodeNack(ByteReader &r)
+{
+	Nack n;
+	uint8_t count;
+	if (!r.u16(n.fragmentCount) || !r.u8(count))
+		return unexpected(DecodeError::Truncated);
+	if (count == 0)
+		return unexpected(DecodeError::BadValue);
+	if (count > kMaxNackRanges)
+		return unexpected(DecodeError::TooLarge);
+	if (r.remaining() < count * kNackRangeSize)
+		return unexpected(DecodeError::Truncated);
+	n.ranges.resize(count);
+	for (NackRange &range : n.ranges)
+		(void)(r.u16(range.first) && r.u16(range.length));
+	if (!nackValid(n))
+		return unexpected(DecodeError::BadValue);
+	return Message{ std::move(n) };
+}
+
+/* ---- HEARTBEAT -------------------------------------------------------- */
+
+bool heartbeatValid(const Heartbeat &h)
+{
+	if (h.role == PeerRole::Sender)
+		return h.state == 0 && h.fragmentsHeld == 0 && h.echoSequence == 0 && h.lost == 0;
+	return h.role == PeerRole::Receiver && (h.state & ~kStateKnown) == 0;
+}
+
+void encodeHeartbeat(ByteWriter &w, const Heartbeat &h)
+{
+	w.u8(static_cast<uint8_t>(h.role));
+	w.u8(h.state);
+	w.u16(h.fragmentsHeld);
+	w.u32(h.lastFrame);
+	w.u32(h.echoSequence);
+	w.u32(h.datagrams);
+	w.u32(h.lost);
+}
+
+Result<Message, DecodeError> decodeHeartbeat(ByteReader &r)
+{
+	Heartbeat h;
+	uint8_t role;
+	if (!r.u8(role) || !r.u8(h.state) || !r.u16(h.fragmentsHeld) || !r.u32(h.lastFrame) ||
+	    !r.u32(h.echoSequence) || !r.u32(h.datagrams) || !r.u32(h.lost))
+		return unexpected(DecodeError::Truncated);
+	h.role = static_cast<PeerRole>(role);
+	if (!heartbeatValid(h))
+		return unexpected(DecodeError::BadValue);
+	return Message{ h };
+}
+
+/* ---- REQUEST ---------------------------------------------------------- */
+
+bool requestValid(const Request &q)
+{
+	return q.what != 0 && (q.what & ~kRequestKnown) == 0;
+}
+
+void encodeRequest(ByteWriter &w, const Request &q)
+{
+	w.u8(q.what);
+	w.u8(0); /* reserved */
+}
+
+Result<Message, DecodeError> decodeRequest(ByteReader &r)
+{
+	Request q;
+	uint8_t reserved;
+	if (!r.u8(q.what) || !r.u8(reserved))
+		return unexpected(DecodeError::Truncated);
+	if (reserved != 0 || !requestValid(q))
+		return unexpected(DecodeError::BadValue);
+	return Message{ q };
+}
+
 /* ---- header and trailer ----------------------------------------------- */
 
 bool messageValid(const Message &message)
@@ -328,7 +431,10 @@ bool messageValid(const Message &message)
 	case 0: return sessionValid(std::get<SessionParams>(message));
 	case 1: return fragmentValid(std::get<TextureFragment>(message));
 	case 2: return keyframeValid(std::get<KeyframeMessage>(message));
-	default: return static_cast<uint8_t>(std::get<Bye>(message).reason) <= kMaxByeReason;
+	case 3: return static_cast<uint8_t>(std::get<Bye>(message).reason) <= kMaxByeReason;
+	case 4: return nackValid(std::get<Nack>(message));
+	case 5: return heartbeatValid(std::get<Heartbeat>(message));
+	default: return requestValid(std::get<Request>(message));
 	}
 }
 
@@ -358,7 +464,10 @@ Result<std::vector<uint8_t>, EncodeError> encodeDatagram(const DatagramHeader &h
 	case 0: encodeSession(w, std::get<SessionParams>(message)); break;
 	case 1: encodeFragment(w, std::get<TextureFragment>(message)); break;
 	case 2: encodeKeyframe(out, std::get<KeyframeMessage>(message)); break;
-	default: encodeBye(w, std::get<Bye>(message)); break;
+	case 3: encodeBye(w, std::get<Bye>(message)); break;
+	case 4: encodeNack(w, std::get<Nack>(message)); break;
+	case 5: encodeHeartbeat(w, std::get<Heartbeat>(message)); break;
+	default: encodeRequest(w, std::get<Request>(message)); break;
 	}
 
 	if (out.size() + kTrailerSize > kMaxDatagramSize)
@@ -384,7 +493,7 @@ Result<Datagram, DecodeError> decodeDatagram(std::span<const uint8_t> bytes, con
 	if ((versionType >> 4) != kVersion)
 		return unexpected(DecodeError::BadVersion);
 	const uint8_t type = versionType & 0x0f;
-	if (type < static_cast<uint8_t>(MessageType::Session) || type > static_cast<uint8_t>(MessageType::Bye))
+	if (type < static_cast<uint8_t>(MessageType::Session) || type > kMaxMessageType)
 		return unexpected(DecodeError::UnknownType);
 	if (!r.u8(flags))
 		return unexpected(DecodeError::Truncated);
@@ -413,7 +522,10 @@ Result<Datagram, DecodeError> decodeDatagram(std::span<const uint8_t> bytes, con
 	case MessageType::Session: m = decodeSession(body, limits); break;
 	case MessageType::BaseTexture: m = decodeFragment(body); break;
 	case MessageType::Keyframe: m = decodeKeyframe(body, limits); break;
-	default: m = decodeBye(body); break;
+	case MessageType::Bye: m = decodeBye(body); break;
+	case MessageType::Nack: m = decodeNack(body); break;
+	case MessageType::Heartbeat: m = decodeHeartbeat(body); break;
+	default: m = decodeRequest(body); break;
 	}
 	if (!m)
 		return unexpected(m.error());

@@ -221,8 +221,8 @@ TEST(Datagram, HeaderErrors)
 		d[1] = static_cast<uint8_t>((version << 4) | 4);
 		EXPECT_EQ(decodeError(d), DecodeError::BadVersion) << int(version);
 	}
-	/* 5 and 6 are reserved for NACK and HEARTBEAT, not v1. */
-	for (uint8_t type : { 0, 5, 6, 7, 15 }) {
+	/* 5..7 are NACK, HEARTBEAT and REQUEST (test_return_messages.cpp). */
+	for (uint8_t type : { 0, 8, 15 }) {
 		d = kGoldenBye;
 		d[1] = static_cast<uint8_t>(0x10 | type);
 		EXPECT_EQ(decodeError(d), DecodeError::UnknownType) << int(type);

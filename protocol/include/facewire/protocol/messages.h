@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* Host-side plain structs of the v1 messages, one per type code. */
+/* Host-side plain structs of the messages, one per type code. */
 #pragma once
 
 #include <cstdint>
@@ -88,8 +88,47 @@ struct Bye {
 	bool operator==(const Bye &) const = default;
 };
 
+/* Fragments [first, first + length) of the texture. */
+struct NackRange {
+	uint16_t first = 0;
+	uint16_t length = 0;
+
+	bool operator==(const NackRange &) const = default;
+};
+
+/*
+ * NACK: texture fragments the receiver lacks, as 1..kMaxNackRanges ranges in
+ * increasing order with at least one index between them.
+ */
+struct Nack {
+	uint16_t fragmentCount = 0;	/* the SESSION's, so a stale NACK is recognised */
+	std::vector<NackRange> ranges;
+
+	bool operator==(const Nack &) const = default;
+};
+
+/* HEARTBEAT: liveness and the counters a peer may want, in both directions. */
+struct Heartbeat {
+	PeerRole role = PeerRole::Receiver;
+	uint8_t state = 0;		/* kState* bits, receiver role */
+	uint16_t fragmentsHeld = 0;	/* receiver: texture fragments held */
+	uint32_t lastFrame = 0;		/* receiver: last frame rendered; sender: newest keyframe */
+	uint32_t echoSequence = 0;	/* receiver: highest sequence accepted from the sender */
+	uint32_t datagrams = 0;		/* datagrams received (receiver) or sent (sender) */
+	uint32_t lost = 0;		/* receiver: sequence numbers never received */
+
+	bool operator==(const Heartbeat &) const = default;
+};
+
+/* REQUEST: "send me" any of SESSION, the whole texture, an intra keyframe. */
+struct Request {
+	uint8_t what = kRequestSession;	/* kRequest* bits, at least one */
+
+	bool operator==(const Request &) const = default;
+};
+
 /* In type-code order: index + 1 is the MessageType. */
-using Message = std::variant<SessionParams, TextureFragment, KeyframeMessage, Bye>;
+using Message = std::variant<SessionParams, TextureFragment, KeyframeMessage, Bye, Nack, Heartbeat, Request>;
 
 MessageType messageType(const Message &message);
 

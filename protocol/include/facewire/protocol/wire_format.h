@@ -22,10 +22,12 @@ enum class MessageType : uint8_t {
 	BaseTexture = 2,
 	Keyframe = 3,
 	Bye = 4,
-	/* Reserved for the next issue; a v1 decoder answers UnknownType. */
+	/* Return-path messages (docs/protocol.md sections 7-9). */
 	Nack = 5,
 	Heartbeat = 6,
+	Request = 7,
 };
+inline constexpr uint8_t kMaxMessageType = 7;
 
 /* Flags byte. A v1 decoder rejects any set bit with BadFlags. */
 inline constexpr uint8_t kFlagEncrypted = 0x01;	/* reserved: future encrypted mode */
@@ -87,12 +89,42 @@ enum class ByeReason : uint8_t {
 };
 inline constexpr uint8_t kMaxByeReason = 3;
 
+/* NACK body: fragment count (2), range count (1), then ranges of first (2), length (2). */
+inline constexpr std::size_t kNackFixedSize = 3;
+inline constexpr std::size_t kNackRangeSize = 4;
+/* Bounds a NACK's size (143 bytes) and the repair work one datagram can ask for. */
+inline constexpr unsigned kMaxNackRanges = 32;
+
+/* HEARTBEAT body: role, state, fragments held, last frame, echo, datagrams, lost. */
+inline constexpr std::size_t kHeartbeatBodySize = 20;
+
+enum class PeerRole : uint8_t {
+	Sender = 0,
+	Receiver = 1,
+};
+
+/* HEARTBEAT state bits (receiver role); the others are reserved and zero. */
+inline constexpr uint8_t kStateHasSession = 0x01;
+inline constexpr uint8_t kStateTextureComplete = 0x02;
+inline constexpr uint8_t kStateKnown = kStateHasSession | kStateTextureComplete;
+
+/* REQUEST body: what (bit set below), reserved (0). */
+inline constexpr std::size_t kRequestBodySize = 2;
+inline constexpr uint8_t kRequestSession = 0x01;
+inline constexpr uint8_t kRequestTexture = 0x02;
+inline constexpr uint8_t kRequestIntra = 0x04;
+inline constexpr uint8_t kRequestKnown = kRequestSession | kRequestTexture | kRequestIntra;
+
 /* Field sizes as drawn in docs/protocol.md. */
 static_assert(kHeaderSize == 1 + 1 + 1 + 4 + 4);
 static_assert(kSessionBodySize == 2 + 2 + 4 + 4 + 1 + 1 + 2 + 1 + 1 + 1 + 1 + 4 + 4 + 2 + 2 + 4 + 4);
 static_assert(kFragmentHeaderSize == 2 + 2 + 2);
 static_assert(kKeyframeBodyFixedSize == 1 + 4);
 static_assert(kByeBodySize == 4 + 1);
+static_assert(kNackFixedSize == 2 + 1 && kNackRangeSize == 2 + 2);
+static_assert(kOverhead + kNackFixedSize + kMaxNackRanges * kNackRangeSize == 146);
+static_assert(kHeartbeatBodySize == 1 + 1 + 2 + 4 + 4 + 4 + 4);
+static_assert(kRequestBodySize == 1 + 1);
 static_assert(kOverhead <= 16, "header + trailer must stay within 16 bytes");
 static_assert(kMaxFragmentPayload == 1179);
 static_assert(kCoordMin == -268435456 && kCoordMax == 268435455);
