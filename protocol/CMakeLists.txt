@@ -4,6 +4,10 @@ facewire_add_library(facewire_protocol)
 # Only common's header-only Result<T, E> is used: nothing of common is linked,
 # so the wire format builds alone (as the fuzz build does).
 target_include_directories(facewire_protocol PUBLIC ${CMAKE_SOURCE_DIR}/common/include)
+# Secure mode: XChaCha20-Poly1305 and key handling from libsodium.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+target_link_libraries(facewire_protocol PUBLIC PkgConfig::SODIUM)
 
 # Transports: thin socket adapters over standalone Asio, apart from the I/O-free
 # core above so the wire format stays testable (and fuzzable) without sockets.

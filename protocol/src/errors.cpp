@@ -19,6 +19,9 @@ const char *toString(DecodeError error)
 	case DecodeError::MissingReference: return "MissingReference";
 	case DecodeError::Inconsistent: return "Inconsistent";
 	case DecodeError::NoSession: return "NoSession";
+	case DecodeError::NotEncrypted: return "NotEncrypted";
+	case DecodeError::BadTag: return "BadTag";
+	case DecodeError::Replayed: return "Replayed";
 	}
 	return "Unknown";
 }

@@ -20,6 +20,10 @@ enum class DecodeError : uint8_t {
 	MissingReference,	/* predictive keyframe whose reference is unknown */
 	Inconsistent,		/* disagrees with the SESSION or an earlier fragment */
 	NoSession,		/* fragment before any SESSION */
+	/* Secure mode (docs/secure-mode.md). */
+	NotEncrypted,		/* plain datagram where a sealed one is required */
+	BadTag,			/* AEAD tag does not verify: forged, corrupted or wrong key */
+	Replayed,		/* authentic, but its sequence was seen or is too old */
 };
 
 /* Sender side: the caller handed in something the wire cannot carry. */
