@@ -1,0 +1,221 @@
+/* SPDX-License-Identifier: MIT */
+/* TCP links on loopback: framing (coalesced and split writes), oversize, peer cap, reconnect. */
+#include <gtest/gtest.h>
+
+#include <asio/ip/tcp.hpp>
+#include <asio/write.hpp>
+
+#include "facewire/protocol/transport/link.h"
+#include "io_helpers.h"
+
+using namespace facewire::protocol::transport;
+using namespace facewire::protocol::transport::test;
+
+namespace {
+
+struct Received {
+	PeerId from;
+	std::vector<uint8_t> bytes;
+};
+
+void collect(Link &link, std::vector<Received> &out)
+{
+	link.setReceiveHandler([&out](PeerId from, std::span<const uint8_t> bytes) {
+		out.push_back({ from, std::vector<uint8_t>(bytes.begin(), bytes.end()) });
+	});
+}
+
+std::vector<uint8_t> frame(const std::vector<uint8_t> &bytes)
+{
+	std::vector<uint8_t> out = { static_cast<uint8_t>(bytes.size() >> 8), static_cast<uint8_t>(bytes.size()) };
+	out.insert(out.end(), bytes.begin(), bytes.end());
+	return out;
+}
+
+class TcpLinkTest : public ::testing::Test
+{
+protected:
+	void SetUp() override
+	{
+		auto r = openReceiverLink(io_, literal("tcp://127.0.0.1:0"), options_);
+		ASSERT_TRUE(r.ok()) << r.error().message;
+		receiver_ = std::move(*r);
+		collect(*receiver_, got_);
+	}
+
+	/* A raw client, to write byte patterns a Link would never produce. */
+	asio::ip::tcp::socket rawClient()
+	{
+		asio::ip::tcp::socket socket(io_);
+		socket.connect({ asio::ip::address_v4::loopback(), receiver_->localPort() });
+		return socket;
+	}
+
+	asio::io_context io_;
+	LinkOptions options_;
+	std::unique_ptr<Link> receiver_;
+	std::vector<Received> got_;
+};
+
+TEST_F(TcpLinkTest, RoundTripAndReply)
+{
+	Address dest = literal("tcp://127.0.0.1:0");
+	dest.port = receiver_->localPort();
+	auto sender = openSenderLink(io_, dest);
+	ASSERT_TRUE(sender.ok());
+	std::vector<Received> replies;
+	collect(**sender, replies);
+
+	ASSERT_TRUE(runUntil(io_, [&] { return (*sender)->connected() && receiver_->peerCount() == 1; }));
+	const std::vector<uint8_t> big(1200, 0x5a);
+	(*sender)->send(bytesOf({ 1, 2, 3 }));
+	(*sender)->send(big);
+	(*sender)->send({});
+	ASSERT_TRUE(runUntil(io_, [&] { return got_.size() == 3; }));
+	EXPECT_EQ(got_[0].bytes, bytesOf({ 1, 2, 3 }));
+	EXPECT_EQ(got_[1].bytes, big);
+	EXPECT_TRUE(got_[2].bytes.empty());
+
+	receiver_->send(bytesOf({ 4, 5 }), got_[0].from);
+	ASSERT_TRUE(runUntil(io_, [&] { return replies.size() == 1; }));
+	EXPECT_EQ(replies[0].bytes, bytesOf({ 4, 5 }));
+
+	const LinkCounters &s = (*sender)->counters();
+	EXPECT_EQ(s.datagramsSent, 3u);
+	EXPECT_EQ(s.bytesSent, 1203u);
+	EXPECT_EQ(s.wireBytesSent, 1203u + 3 * kTcpFramePrefix);
+	EXPECT_EQ(receiver_->counters().wireBytesReceived, 1203u + 3 * kTcpFramePrefix);
+}
+
+TEST_F(TcpLinkTest, SeveralFramesInOneWriteAndOneFrameSplit)
+{
+	asio::ip::tcp::socket client = rawClient();
+	std::vector<uint8_t> stream;
+	for (int i = 0; i < 5; ++i) {
+		const auto f = frame(std::vector<uint8_t>(10 + i, static_cast<uint8_t>(i)));
+		stream.insert(stream.end(), f.begin(), f.end());
+	}
+	asio::write(client, asio::buffer(stream));
+	ASSERT_TRUE(runUntil(io_, [&] { return got_.size() == 5; }));
+	for (int i = 0; i < 5; ++i)
+		EXPECT_EQ(got_[i].bytes, std::vector<uint8_t>(10 + i, static_cast<uint8_t>(i)));
+
+	/* One frame a byte at a time, the length prefix split too. */
+	const auto f = frame(std::vector<uint8_t>(300, 0x77));
+	for (uint8_t byte : f) {
+		asio::write(client, asio::buffer(&byte, 1));
+		runFor(io_, std::chrono::milliseconds(1));
+	}
+	ASSERT_TRUE(runUntil(io_, [&] { return got_.size() == 6; }));
+	EXPECT_EQ(got_[5].bytes, std::vector<uint8_t>(300, 0x77));
+	EXPECT_EQ(receiver_->counters().framingErrors, 0u);
+}
+
+TEST_F(TcpLinkTest, OversizeLengthClosesThatConnectionOnly)
+{
+	asio::ip::tcp::socket good = rawClient();
+	asio::ip::tcp::socket bad = rawClient();
+	ASSERT_TRUE(runUntil(io_, [&] { return receiver_->peerCount() == 2; }));
+
+	const uint8_t tooLong[] = { 0x04, 0xb1, 0, 0, 0 }; /* 1201 */
+	asio::write(bad, asio::buffer(tooLong));
+	ASSERT_TRUE(runUntil(io_, [&] { return receiver_->counters().framingErrors == 1; }));
+	ASSERT_TRUE(runUntil(io_, [&] { return receiver_->peerCount() == 1; }));
+	ASSERT_TRUE(receiver_->lastError().has_value());
+	EXPECT_NE(receiver_->lastError()->message.find("1201"), std::string::npos);
+
+	/* The closed side reads EOF; the other connection still works. */
+	std::error_code ec;
+	uint8_t byte;
+	runFor(io_, std::chrono::milliseconds(20));
+	bad.read_some(asio::buffer(&byte, 1), ec);
+	EXPECT_TRUE(ec);
+	asio::write(good, asio::buffer(frame(bytesOf({ 1 }))));
+	ASSERT_TRUE(runUntil(io_, [&] { return got_.size() == 1; }));
+	EXPECT_TRUE(got_.size() == 1 && got_[0].bytes == bytesOf({ 1 }));
+}
+
+TEST_F(TcpLinkTest, ReconnectsAfterTheListenerRestarts)
+{
+	const uint16_t port = receiver_->localPort();
+	Address dest = literal("tcp://127.0.0.1:0");
+	dest.port = port;
+	LinkOptions fast;
+	fast.reconnectInitial = std::chrono::milliseconds(20);
+	fast.reconnectMax = std::chrono::milliseconds(100);
+	auto sender = openSenderLink(io_, dest, fast);
+	ASSERT_TRUE(sender.ok());
+	std::vector<PeerEvent> events;
+	(*sender)->setPeerHandler([&](PeerId, PeerEvent e) { events.push_back(e); });
+	ASSERT_TRUE(runUntil(io_, [&] { return (*sender)->connected(); }));
+	(*sender)->send(bytesOf({ 1 }));
+	ASSERT_TRUE(runUntil(io_, [&] { return got_.size() == 1; }));
+
+	receiver_.reset();
+	ASSERT_TRUE(runUntil(io_, [&] { return !(*sender)->connected(); }));
+	/* While down, sends are counted drops, not errors or blocking. */
+	(*sender)->send(bytesOf({ 2 }));
+	EXPECT_EQ((*sender)->counters().sendDropped, 1u);
+	runFor(io_, std::chrono::milliseconds(100)); /* a few failed attempts */
+
+	auto again = openReceiverLink(io_, dest);
+	ASSERT_TRUE(again.ok()) << again.error().message;
+	std::vector<Received> after;
+	collect(**again, after);
+	ASSERT_TRUE(runUntil(io_, [&] { return (*sender)->connected(); }));
+	(*sender)->send(bytesOf({ 3 }));
+	ASSERT_TRUE(runUntil(io_, [&] { return after.size() == 1; }));
+	EXPECT_EQ(after[0].bytes, bytesOf({ 3 }));
+	EXPECT_EQ((*sender)->counters().reconnects, 1u);
+	ASSERT_EQ(events.size(), 3u);
+	EXPECT_EQ(events[1], PeerEvent::Disconnected);
+}
+
+TEST_F(TcpLinkTest, PortInUseIsAddressInUse)
+{
+	Address again = literal("tcp://127.0.0.1:0");
+	again.port = receiver_->localPort();
+	auto second = openReceiverLink(io_, again);
+	ASSERT_FALSE(second.ok());
+	EXPECT_EQ(second.error().code, TransportErrc::AddressInUse);
+}
+
+TEST(TcpLinkCap, OneSenderOnlyRejectsTheSecond)
+{
+	asio::io_context io;
+	LinkOptions one;
+	one.maxPeers = 1;
+	auto receiver = openReceiverLink(io, literal("tcp://127.0.0.1:0"), one);
+	ASSERT_TRUE(receiver.ok());
+	Address dest = literal("tcp://127.0.0.1:0");
+	dest.port = (*receiver)->localPort();
+	auto a = openSenderLink(io, dest);
+	ASSERT_TRUE(runUntil(io, [&] { return (*receiver)->peerCount() == 1; }));
+	LinkOptions slow;
+	slow.reconnectInitial = std::chrono::milliseconds(1000);
+	auto b = openSenderLink(io, dest, slow);
+	ASSERT_TRUE(runUntil(io, [&] { return (*receiver)->counters().peersRejected >= 1; }));
+	EXPECT_EQ((*receiver)->peerCount(), 1u);
+}
+
+TEST(TcpLinkV6, Ipv6RoundTrip)
+{
+	asio::io_context io;
+	auto receiver = openReceiverLink(io, literal("tcp://[::1]:0"));
+	if (!receiver.ok())
+		GTEST_SKIP() << "no IPv6 loopback: " << receiver.error().message;
+	std::vector<Received> got;
+	collect(**receiver, got);
+	Address dest = literal("tcp://[::1]:0");
+	dest.port = (*receiver)->localPort();
+	auto sender = openSenderLink(io, dest);
+	ASSERT_TRUE(sender.ok());
+	ASSERT_TRUE(runUntil(io, [&] { return (*sender)->connected(); }));
+	(*sender)->send(bytesOf({ 6, 6 }));
+	ASSERT_TRUE(runUntil(io, [&] { return got.size() == 1; }));
+	EXPECT_EQ(got[0].bytes, bytesOf({ 6, 6 }));
+	ASSERT_TRUE((*receiver)->peerAddress(got[0].from).has_value());
+	EXPECT_EQ((*receiver)->peerAddress(got[0].from)->rfind("[::1]:", 0), 0u);
+}
+
+} /* namespace */
