@@ -1,0 +1,41 @@
+/* SPDX-License-Identifier: MIT */
+/* PngSink: one lossless PNG per frame, DIR/%06d.png named by frame number. */
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "facewire/receiver/frame_sink.h"
+
+namespace facewire::receiver {
+
+/*
+ * open() creates DIR (and parents) and fails when it cannot or when DIR is
+ * not a writable directory. Files are named by the frame number the daemon
+ * gives, so a gap in the numbers shows as a gap in the names. PNG level 1:
+ * a 512x512 frame costs a few ms instead of tens at the default level.
+ */
+class PngSink : public FrameSink
+{
+public:
+	explicit PngSink(std::string dir);
+	PngSink(const PngSink &) = delete;
+	PngSink &operator=(const PngSink &) = delete;
+
+	std::string open(cv::Size size, double fps) override;
+	bool write(const cv::Mat &bgr, int64_t frame) override;
+	void close() override {}
+	std::string describe() const override { return "png:" + dir_; }
+
+	/* The file a frame number goes to. */
+	std::string pathOf(int64_t frame) const;
+
+private:
+	std::string dir_;
+	cv::Size size_;
+	std::vector<uchar> encoded_;
+	bool open_ = false;
+};
+
+} /* namespace facewire::receiver */

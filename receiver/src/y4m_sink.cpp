@@ -1,0 +1,138 @@
+/* SPDX-License-Identifier: MIT */
+/* Y4mSink: YUV4MPEG2 writer over a raw file descriptor. */
+#include "facewire/receiver/y4m_sink.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <fmt/format.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "facewire/common/log.h"
+#include "fd_write.h"
+
+namespace facewire::receiver {
+
+namespace {
+
+constexpr char kFrameTag[] = "FRAME\n";
+constexpr std::size_t kFrameTagLen = sizeof(kFrameTag) - 1;
+
+cv::Size evenSize(cv::Size s)
+{
+	return { (s.width + 1) & ~1, (s.height + 1) & ~1 };
+}
+
+} /* namespace */
+
+Y4mSink::Y4mSink(std::string path)
+	: path_(std::move(path))
+{
+}
+
+Y4mSink::~Y4mSink()
+{
+	close();
+}
+
+std::unique_ptr<Y4mSink> Y4mSink::forDescriptor(int fd, std::string name)
+{
+	auto sink = std::make_unique<Y4mSink>(std::move(name));
+	sink->fd_ = fd;
+	sink->ownsFd_ = false;
+	return sink;
+}
+
+std::pair<int, int> Y4mSink::fpsFraction(double fps)
+{
+	if (!(fps > 0) || !std::isfinite(fps) || fps > 1000)
+		return { 25, 1 };
+	if (std::abs(fps - std::round(fps)) < 1e-6)
+		return { static_cast<int>(std::lround(fps)), 1 };
+	/* NTSC-style rates: 23.976, 29.97, 59.94. */
+	const double ntsc = fps * 1001.0 / 1000.0;
+	if (std::abs(ntsc - std::round(ntsc)) < 1e-3)
+		return { static_cast<int>(std::lround(ntsc)) * 1000, 1001 };
+	const int num = static_cast<int>(std::lround(fps * 1000));
+	const int g = std::gcd(num, 1000);
+	return { num / g, 1000 / g };
+}
+
+std::string Y4mSink::header(cv::Size size, double fps)
+{
+	const cv::Size p = evenSize(size);
+	const auto [num, den] = fpsFraction(fps);
+	return fmt::format("YUV4MPEG2 W{} H{} F{}:{} Ip A1:1 C420jpeg XCOLORRANGE=LIMITED\n",
+			   p.width, p.height, num, den);
+}
+
+std::string Y4mSink::open(cv::Size size, double fps)
+{
+	if (size.width <= 0 || size.height <= 0)
+		return fmt::format("y4m:{}: bad frame size {}x{}", path_, size.width, size.height);
+	if (fd_ < 0) {
+		if (path_ == "-") {
+			fd_ = STDOUT_FILENO;
+			ownsFd_ = false;
+		} else {
+			fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+			if (fd_ < 0)
+				return fmt::format("y4m:{}: {}", path_, std::strerror(errno));
+			ownsFd_ = true;
+		}
+	}
+	size_ = size;
+	padded_ = evenSize(size);
+	frameBuf_.assign(kFrameTagLen + static_cast<std::size_t>(padded_.area()) * 3 / 2, 0);
+	std::memcpy(frameBuf_.data(), kFrameTag, kFrameTagLen);
+
+	const std::string h = header(size, fps);
+	if (!detail::writeAll(fd_, h.data(), h.size()))
+		return fmt::format("y4m:{}: writing the header: {}", path_, std::strerror(errno));
+	if (padded_ != size_)
+		FW_LOG(Sink, info, "y4m:{}: odd size {}x{} padded to {}x{}", path_,
+		       size.width, size.height, padded_.width, padded_.height);
+	return {};
+}
+
+bool Y4mSink::write(const cv::Mat &bgr, int64_t frame)
+{
+	if (fd_ < 0 || bgr.type() != CV_8UC3 || bgr.size() != size_ || frame <= lastFrame_)
+		return false;
+	lastFrame_ = frame;
+
+	const cv::Mat *src = &bgr;
+	if (padded_ != size_) {
+		cv::copyMakeBorder(bgr, padBuf_, 0, padded_.height - size_.height,
+				   0, padded_.width - size_.width, cv::BORDER_REPLICATE);
+		src = &padBuf_;
+	}
+	/* cvtColor writes into our buffer: the Mat header wraps it, no reallocation. */
+	cv::Mat i420(padded_.height * 3 / 2, padded_.width, CV_8UC1, frameBuf_.data() + kFrameTagLen);
+	cv::cvtColor(*src, i420, cv::COLOR_BGR2YUV_I420);
+	if (!detail::writeAll(fd_, frameBuf_.data(), frameBuf_.size())) {
+		FW_LOG(Sink, warn, "y4m:{}: frame {}: {}", path_, frame, std::strerror(errno));
+		return false;
+	}
+	return true;
+}
+
+void Y4mSink::close()
+{
+	if (fd_ >= 0 && ownsFd_)
+		::close(fd_);
+	fd_ = -1;
+}
+
+std::string Y4mSink::describe() const
+{
+	return path_ == "-" ? "y4m:- (stdout)" : "y4m:" + path_;
+}
+
+} /* namespace facewire::receiver */
