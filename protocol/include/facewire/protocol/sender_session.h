@@ -1,0 +1,168 @@
+/* SPDX-License-Identifier: MIT */
+/* The sender daemon's session logic: what to send when, paced, with repairs; no I/O. */
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "facewire/protocol/datagram.h"
+#include "facewire/protocol/errors.h"
+#include "facewire/protocol/keyframe_encoder.h"
+#include "facewire/protocol/messages.h"
+#include "facewire/protocol/result.h"
+#include "facewire/protocol/session_clock.h"
+#include "facewire/protocol/texture_fragmenter.h"
+
+namespace facewire::protocol {
+
+struct SenderConfig {
+	/* Random per session, chosen by the caller (a new one after every restart). */
+	uint32_t sessionId = 0;
+	/* Records per KEYFRAME datagram: the new one and redundancy - 1 before it. */
+	unsigned redundancy = 3;
+	unsigned intraPeriod = 32;
+	/* SESSION to the stream destination this often, for receivers that join late. */
+	SessionTime sessionRepeat = std::chrono::seconds(1);
+	/* The least gap between two SESSIONs however they are asked for. */
+	SessionTime minSessionGap = std::chrono::milliseconds(200);
+	/* The whole texture again this long after the last pass ended; 0 = never (return path). */
+	SessionTime textureRepeat = std::chrono::seconds(10);
+	/* Link rate, UDP/IP headers included; 0 = unlimited. */
+	double maxKbps = 0;
+	std::size_t ipHeaderSize = kUdpIpv4HeaderSize;
+	/* BASE_TEXTURE payload per datagram; 0 = chosen from maxKbps (a quarter of a second's budget). */
+	uint16_t fragmentSize = 0;
+	/* HEARTBEAT to the stream destination after this long without sending anything; 0 = never. */
+	SessionTime heartbeatInterval = std::chrono::seconds(1);
+	/* Every peer counts as handshaken (the channel authenticates datagrams). */
+	bool authenticatedLink = false;
+	std::size_t maxPeers = 32;
+	SessionTime peerTimeout = std::chrono::seconds(10);
+	/* Repairs of one fragment to one peer (NACK or REQUEST) per repairWindow. */
+	unsigned maxRepairsPerFragment = 4;
+	SessionTime repairWindow = std::chrono::seconds(10);
+	/* A HEARTBEAT proves the peer sees the stream when it echoes one of our last this many sequences. */
+	uint32_t handshakeEchoWindow = 1u << 16;
+	/* Keyframe datagrams waiting for the rate limit; older ones are dropped beyond it. */
+	std::size_t keyframeQueue = 8;
+};
+
+struct SenderStats {
+	TrafficCounters sent;
+	TrafficCounters received;
+	uint64_t malformed = 0;		/* datagrams from peers that did not decode */
+	uint64_t wrongSession = 0;	/* decoded, but not for this session id */
+	uint64_t unexpected = 0;	/* message types a sender does not take */
+	uint64_t refused = 0;		/* requests/NACKs from peers that are not handshaken */
+	uint64_t repairsSent = 0;	/* fragments sent to a peer on NACK or REQUEST */
+	uint64_t repairsCapped = 0;	/* fragments not sent again: maxRepairsPerFragment reached */
+	uint64_t keyframesDropped = 0;	/* queue overflow under the rate limit */
+	uint64_t keyframesSent = 0;
+	uint64_t texturePasses = 0;	/* complete passes to the stream destination */
+	SessionTime maxKeyframeDelay{ 0 };	/* longest time a keyframe waited for the rate limit */
+	std::size_t peers = 0;
+	std::size_t handshakenPeers = 0;
+};
+
+/*
+ * Feed it keyframes and the peers' datagrams, call poll() at nextWakeup() or
+ * whenever something came in, and send what poll() returns. Every datagram
+ * gets its sequence number when poll() hands it out, so sequence order is
+ * send order.
+ */
+class SenderSession
+{
+public:
+	explicit SenderSession(const SenderConfig &config);
+
+	/*
+	 * Starts the session: the texture's fields of params are filled in from
+	 * texture (the returned params are what SESSION carries). BadValue for an
+	 * empty texture or params the wire cannot carry.
+	 */
+	Result<SessionParams, EncodeError> start(const SessionParams &params, std::vector<uint8_t> texture,
+						 SessionTime now);
+
+	/* Queues the keyframe; it goes out at the next poll(), ahead of texture fragments. */
+	Result<std::size_t, EncodeError> pushKeyframe(const KeyframeRecord &record, SessionTime now);
+
+	/* A datagram from a receiver (HEARTBEAT, NACK, REQUEST). */
+	void onDatagram(PeerId from, std::span<const uint8_t> bytes, SessionTime now);
+
+	/* Everything due now that the rate allows. */
+	std::vector<Outgoing> poll(SessionTime now);
+
+	/* The BYE to send; the session is over after it. */
+	std::vector<Outgoing> stop(SessionTime now, ByeReason reason = ByeReason::Normal);
+
+	/* When poll() next has something to do; kNever when stopped. */
+	SessionTime nextWakeup() const;
+
+	const SenderStats &stats() const { return stats_; }
+	const SenderConfig &config() const { return config_; }
+	bool running() const { return running_; }
+	const SessionParams &params() const { return params_; }
+
+private:
+	struct Peer {
+		SessionTime lastSeen{ 0 };
+		bool handshaken = false;
+		SessionTime lastSessionReply{ INT64_MIN / 2 };
+		bool wantSession = false;
+		std::vector<uint8_t> repairs;	/* per fragment: times sent to this peer this window */
+		SessionTime repairsSince{ 0 };
+		std::vector<bool> queued;
+		std::deque<uint16_t> repairQueue;
+	};
+
+	double bytesPerSecond() const { return config_.maxKbps * 1000.0 / 8.0; }
+	bool limited() const { return config_.maxKbps > 0; }
+	void refill(SessionTime now);
+	std::size_t windowBytes(SessionTime now);
+	bool priorityFits(std::size_t size, SessionTime now);
+	bool textureFits(std::size_t size, SessionTime now);
+	void charge(std::size_t size, SessionTime now);
+
+	std::optional<Outgoing> encode(const Message &message, std::optional<PeerId> to);
+	void emit(std::vector<Outgoing> &out, Outgoing o, SessionTime now);
+	Peer *peer(PeerId id, SessionTime now);
+	void expirePeers(SessionTime now);
+	void queueRepair(Peer &p, uint16_t index, SessionTime now);
+
+	SenderConfig config_;
+	SenderStats stats_;
+	bool running_ = false;
+	SessionParams params_;
+	std::optional<TextureFragmenter> texture_;
+	KeyframeEncoder encoder_;
+	uint32_t sequence_ = 0;
+	uint32_t lastFrame_ = 0;
+
+	struct QueuedKeyframe {
+		KeyframeMessage message;
+		SessionTime pushed;
+	};
+	std::deque<QueuedKeyframe> keyframes_;
+
+	SessionTime nextSession_{ 0 };
+	SessionTime lastSession_{ INT64_MIN / 2 };
+	SessionTime lastSent_{ 0 };
+	/* Stream pass over the texture: the next index, or none. */
+	std::optional<uint16_t> passIndex_;
+	SessionTime nextPass_ = kNever;
+
+	/* Pacing: a token bucket for smoothness, a one-second window for the hard limit. */
+	double tokens_ = 0;
+	SessionTime refilled_{ 0 };
+	std::deque<std::pair<SessionTime, std::size_t>> window_;
+	std::size_t windowSum_ = 0;
+	std::size_t lastKeyframeSize_ = 0;	/* the largest keyframe datagram so far (intra ones) */
+
+	std::map<PeerId, Peer> peers_;
+};
+
+} /* namespace facewire::protocol */

@@ -1,0 +1,421 @@
+/* SPDX-License-Identifier: MIT */
+/* Sender session: SESSION repeats, redundant keyframes, paced texture, guarded repairs. */
+#include "facewire/protocol/sender_session.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace facewire::protocol {
+
+namespace {
+
+constexpr SessionTime kRateWindow = std::chrono::seconds(1);
+/*
+ * Texture fragments leave room for this many keyframe datagrams in the window:
+ * keyframes leaving the window make room for the next ones at the same rate,
+ * so one covers the jitter of that exchange.
+ */
+constexpr std::size_t kKeyframeHeadroom = 1;
+/* Assumed size of one record until full-sized keyframe datagrams were sent (an intra one is ~150). */
+constexpr std::size_t kAssumedRecordSize = 100;
+/* Smallest automatic fragment: below this, headers dominate. */
+constexpr uint16_t kMinAutoFragment = 64;
+
+} /* namespace */
+
+SenderSession::SenderSession(const SenderConfig &config)
+	: config_(config),
+	  encoder_(KeyframeEncoderConfig{ kSchemeDlib68Iris2Points, config.intraPeriod, config.redundancy })
+{
+}
+
+Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &params, std::vector<uint8_t> texture,
+							SessionTime now)
+{
+	if (config_.redundancy == 0 || config_.redundancy > kMaxRecords)
+		return unexpected(EncodeError::BadValue);
+	uint16_t fragmentSize = config_.fragmentSize;
+	if (fragmentSize == 0) {
+		fragmentSize = kMaxFragmentPayload;
+		if (limited()) {
+			/* A quarter of a second's budget, so a fragment never holds keyframes back long. */
+			const double quarter = bytesPerSecond() / 4 - double(config_.ipHeaderSize + kOverhead + kFragmentHeaderSize);
+			fragmentSize = static_cast<uint16_t>(std::clamp<double>(quarter, kMinAutoFragment, kMaxFragmentPayload));
+		}
+	}
+	auto fragmenter = TextureFragmenter::create(std::move(texture), params.textureCodec, fragmentSize);
+	if (!fragmenter)
+		return unexpected(fragmenter.error());
+
+	SessionParams p = params;
+	fragmenter->describe(p);
+	/* Checks every field exactly as a receiver will. */
+	auto probe = encodeDatagram({ 0, config_.sessionId, 0 }, Message{ p });
+	if (!probe)
+		return unexpected(probe.error());
+
+	params_ = p;
+	texture_ = std::move(*fragmenter);
+	encoder_.reset();
+	keyframes_.clear();
+	peers_.clear();
+	window_.clear();
+	windowSum_ = 0;
+	sequence_ = 0;
+	running_ = true;
+	nextSession_ = now;
+	lastSent_ = now;
+	passIndex_ = 0;
+	nextPass_ = kNever;
+	refilled_ = now;
+	tokens_ = limited() ? double(kMaxDatagramSize + config_.ipHeaderSize) : 0;
+	return p;
+}
+
+Result<std::size_t, EncodeError> SenderSession::pushKeyframe(const KeyframeRecord &record, SessionTime now)
+{
+	if (!running_)
+		return unexpected(EncodeError::BadOrder);
+	auto m = encoder_.encode(record);
+	if (!m)
+		return unexpected(m.error());
+	lastFrame_ = record.frame;
+	keyframes_.push_back({ std::move(*m), now });
+	/* The newest datagram repeats redundancy - 1 of the dropped ones. */
+	while (keyframes_.size() > std::max<std::size_t>(config_.keyframeQueue, 1)) {
+		keyframes_.pop_front();
+		stats_.keyframesDropped++;
+	}
+	return keyframes_.size();
+}
+
+/* ---- pacing ------------------------------------------------------------- */
+
+void SenderSession::refill(SessionTime now)
+{
+	if (!limited())
+		return;
+	const double depth = std::max(double(kMaxDatagramSize + config_.ipHeaderSize), bytesPerSecond() / 10);
+	const double dt = std::chrono::duration<double>(now - refilled_).count();
+	if (dt > 0)
+		tokens_ = std::min(depth, tokens_ + dt * bytesPerSecond());
+	refilled_ = std::max(refilled_, now);
+}
+
+std::size_t SenderSession::windowBytes(SessionTime now)
+{
+	while (!window_.empty() && window_.front().first + kRateWindow <= now) {
+		windowSum_ -= window_.front().second;
+		window_.pop_front();
+	}
+	return windowSum_;
+}
+
+/* Keyframes and control messages: only the hard one-second limit applies. */
+bool SenderSession::priorityFits(std::size_t size, SessionTime now)
+{
+	if (!limited())
+		return true;
+	return double(windowBytes(now) + size) <= bytesPerSecond();
+}
+
+/* Texture: tokens in the bucket, and room left in the window for the next keyframes. */
+bool SenderSession::textureFits(std::size_t size, SessionTime now)
+{
+	if (!limited())
+		return true;
+	refill(now);
+	const std::size_t assumed = kOverhead + kKeyframeBodyFixedSize + config_.redundancy * kAssumedRecordSize;
+	const std::size_t keyframe = std::max(lastKeyframeSize_, assumed) + config_.ipHeaderSize;
+	return tokens_ >= double(size) &&
+	       double(windowBytes(now) + size + kKeyframeHeadroom * keyframe) <= bytesPerSecond();
+}
+
+void SenderSession::charge(std::size_t size, SessionTime now)
+{
+	if (!limited())
+		return;
+	refill(now);
+	tokens_ -= double(size);
+	window_.emplace_back(now, size);
+	windowSum_ += size;
+}
+
+/* ---- output ------------------------------------------------------------- */
+
+std::optional<Outgoing> SenderSession::encode(const Message &message, std::optional<PeerId> to)
+{
+	auto bytes = encodeDatagram({ 0, config_.sessionId, sequence_ }, message);
+	if (!bytes)
+		return std::nullopt;
+	return Outgoing{ std::move(*bytes), to, messageType(message) };
+}
+
+void SenderSession::emit(std::vector<Outgoing> &out, Outgoing o, SessionTime now)
+{
+	sequence_++;
+	lastSent_ = now;
+	charge(o.bytes.size() + config_.ipHeaderSize, now);
+	stats_.sent.add(o.type, o.bytes.size(), config_.ipHeaderSize);
+	out.push_back(std::move(o));
+}
+
+std::vector<Outgoing> SenderSession::poll(SessionTime now)
+{
+	std::vector<Outgoing> out;
+	if (!running_)
+		return out;
+	expirePeers(now);
+	const std::size_t hdr = config_.ipHeaderSize;
+
+	/* SESSION first: nothing else means anything to a receiver without it. */
+	if (now >= nextSession_) {
+		auto o = encode(Message{ params_ }, std::nullopt);
+		if (o && priorityFits(o->bytes.size() + hdr, now)) {
+			emit(out, std::move(*o), now);
+			lastSession_ = now;
+			nextSession_ = now + config_.sessionRepeat;
+		}
+	}
+
+	while (!keyframes_.empty()) {
+		auto o = encode(Message{ keyframes_.front().message }, std::nullopt);
+		if (!o) {
+			keyframes_.pop_front();
+			continue;
+		}
+		if (!priorityFits(o->bytes.size() + hdr, now))
+			break;
+		lastKeyframeSize_ = std::max(lastKeyframeSize_, o->bytes.size());
+		stats_.maxKeyframeDelay = std::max(stats_.maxKeyframeDelay, now - keyframes_.front().pushed);
+		stats_.keyframesSent++;
+		keyframes_.pop_front();
+		emit(out, std::move(*o), now);
+	}
+
+	for (auto &[id, p] : peers_) {
+		if (!p.wantSession || now - p.lastSessionReply < config_.minSessionGap)
+			continue;
+		auto o = encode(Message{ params_ }, id);
+		if (!o || !priorityFits(o->bytes.size() + hdr, now))
+			break;
+		p.wantSession = false;
+		p.lastSessionReply = now;
+		emit(out, std::move(*o), now);
+	}
+
+	/* Repairs before the stream pass: somebody is waiting for them. */
+	bool blocked = false;
+	for (auto &[id, p] : peers_) {
+		while (!p.repairQueue.empty()) {
+			const uint16_t index = p.repairQueue.front();
+			auto o = encode(Message{ texture_->fragment(index) }, id);
+			if (!o || !textureFits(o->bytes.size() + hdr, now)) {
+				blocked = true;
+				break;
+			}
+			p.repairQueue.pop_front();
+			p.queued[index] = false;
+			stats_.repairsSent++;
+			emit(out, std::move(*o), now);
+		}
+		if (blocked)
+			break;
+	}
+
+	if (!passIndex_ && now >= nextPass_)
+		passIndex_ = 0;
+	while (!blocked && passIndex_) {
+		auto o = encode(Message{ texture_->fragment(*passIndex_) }, std::nullopt);
+		if (!o || !textureFits(o->bytes.size() + hdr, now))
+			break;
+		emit(out, std::move(*o), now);
+		if (++*passIndex_ == texture_->fragmentCount()) {
+			passIndex_.reset();
+			stats_.texturePasses++;
+			nextPass_ = config_.textureRepeat.count() > 0 ? now + config_.textureRepeat : kNever;
+		}
+	}
+
+	if (config_.heartbeatInterval.count() > 0 && now - lastSent_ >= config_.heartbeatInterval) {
+		Heartbeat h;
+		h.role = PeerRole::Sender;
+		h.lastFrame = lastFrame_;
+		h.datagrams = sequence_;
+		auto o = encode(Message{ h }, std::nullopt);
+		if (o && priorityFits(o->bytes.size() + hdr, now))
+			emit(out, std::move(*o), now);
+	}
+	return out;
+}
+
+std::vector<Outgoing> SenderSession::stop(SessionTime now, ByeReason reason)
+{
+	std::vector<Outgoing> out;
+	if (!running_)
+		return out;
+	/* BYE is not paced: it is tiny and the last thing sent. */
+	auto o = encode(Message{ Bye{ lastFrame_, reason } }, std::nullopt);
+	if (o)
+		emit(out, std::move(*o), now);
+	running_ = false;
+	keyframes_.clear();
+	peers_.clear();
+	return out;
+}
+
+SessionTime SenderSession::nextWakeup() const
+{
+	if (!running_)
+		return kNever;
+	SessionTime t = nextSession_;
+	if (config_.heartbeatInterval.count() > 0)
+		t = std::min(t, lastSent_ + config_.heartbeatInterval);
+	t = std::min(t, nextPass_);
+	bool pending = !keyframes_.empty() || passIndex_.has_value();
+	for (const auto &[id, p] : peers_)
+		pending = pending || !p.repairQueue.empty() || p.wantSession;
+	if (pending) {
+		/* Blocked by the rate: when tokens have come back or the window moved on. */
+		SessionTime when = refilled_ + std::chrono::milliseconds(5);
+		if (!window_.empty())
+			when = std::min(when, window_.front().first + kRateWindow);
+		if (!limited())
+			when = refilled_;
+		t = std::min(t, when);
+	}
+	return t;
+}
+
+/* ---- peers -------------------------------------------------------------- */
+
+SenderSession::Peer *SenderSession::peer(PeerId id, SessionTime now)
+{
+	auto it = peers_.find(id);
+	if (it == peers_.end()) {
+		if (peers_.size() >= config_.maxPeers) {
+			/* Make room by the stalest peer that has not proved anything. */
+			auto victim = peers_.end();
+			for (auto i = peers_.begin(); i != peers_.end(); ++i)
+				if (!i->second.handshaken && (victim == peers_.end() || i->second.lastSeen < victim->second.lastSeen))
+					victim = i;
+			if (victim == peers_.end())
+				return nullptr;
+			peers_.erase(victim);
+		}
+		it = peers_.emplace(id, Peer{}).first;
+		it->second.handshaken = config_.authenticatedLink;
+		it->second.repairsSince = now;
+		it->second.repairs.assign(texture_->fragmentCount(), 0);
+		it->second.queued.assign(texture_->fragmentCount(), false);
+	}
+	it->second.lastSeen = now;
+	return &it->second;
+}
+
+void SenderSession::expirePeers(SessionTime now)
+{
+	std::size_t handshaken = 0;
+	for (auto it = peers_.begin(); it != peers_.end();) {
+		if (now - it->second.lastSeen > config_.peerTimeout) {
+			it = peers_.erase(it);
+			continue;
+		}
+		handshaken += it->second.handshaken;
+		++it;
+	}
+	stats_.peers = peers_.size();
+	stats_.handshakenPeers = handshaken;
+}
+
+void SenderSession::queueRepair(Peer &p, uint16_t index, SessionTime now)
+{
+	if (index >= p.repairs.size() || p.queued[index])
+		return;
+	if (now - p.repairsSince >= config_.repairWindow) {
+		std::fill(p.repairs.begin(), p.repairs.end(), 0);
+		p.repairsSince = now;
+	}
+	if (p.repairs[index] >= config_.maxRepairsPerFragment) {
+		stats_.repairsCapped++;
+		return;
+	}
+	p.repairs[index]++;
+	p.queued[index] = true;
+	p.repairQueue.push_back(index);
+}
+
+void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, SessionTime now)
+{
+	auto d = decodeDatagram(bytes);
+	if (!d) {
+		stats_.malformed++;
+		stats_.received.add(MessageType{ 0 }, bytes.size(), config_.ipHeaderSize);
+		return;
+	}
+	const MessageType type = messageType(d->message);
+	stats_.received.add(type, bytes.size(), config_.ipHeaderSize);
+	if (!running_ || d->header.session != config_.sessionId) {
+		stats_.wrongSession++;
+		return;
+	}
+	if (type != MessageType::Heartbeat && type != MessageType::Nack && type != MessageType::Request) {
+		stats_.unexpected++;
+		return;
+	}
+
+	Peer *p = peer(from, now);
+	if (!p) {
+		stats_.refused++;
+		return;
+	}
+
+	if (auto *h = std::get_if<Heartbeat>(&d->message)) {
+		if (h->role != PeerRole::Receiver) {
+			stats_.unexpected++;
+			return;
+		}
+		/* Only a peer that sees the stream knows a sequence number we sent lately. */
+		const uint32_t behind = sequence_ - h->echoSequence;
+		if (sequence_ != 0 && behind >= 1 && behind <= config_.handshakeEchoWindow)
+			p->handshaken = true;
+		return;
+	}
+
+	if (auto *q = std::get_if<Request>(&d->message)) {
+		if (!p->handshaken) {
+			/*
+			 * No reply to an unproven address. A SESSION request only
+			 * brings the stream's next repeat forward, to the stream's own
+			 * destination, at most once per minSessionGap.
+			 */
+			stats_.refused++;
+			if (q->what & kRequestSession)
+				nextSession_ = std::min(nextSession_, std::max(now, lastSession_ + config_.minSessionGap));
+			return;
+		}
+		if (q->what & kRequestSession)
+			p->wantSession = true;
+		if (q->what & kRequestTexture)
+			for (uint16_t i = 0; i < texture_->fragmentCount(); i++)
+				queueRepair(*p, i, now);
+		if (q->what & kRequestIntra)
+			encoder_.forceIntra();
+		return;
+	}
+
+	const Nack &n = std::get<Nack>(d->message);
+	if (!p->handshaken) {
+		stats_.refused++;
+		return;
+	}
+	if (n.fragmentCount != texture_->fragmentCount()) {
+		stats_.wrongSession++;
+		return;
+	}
+	for (const NackRange &r : n.ranges)
+		for (uint32_t i = r.first; i < uint32_t{ r.first } + r.length; i++)
+			queueRepair(*p, static_cast<uint16_t>(i), now);
+}
+
+} /* namespace facewire::protocol */

@@ -1,0 +1,416 @@
+/* SPDX-License-Identifier: MIT */
+/* SenderSession and ReceiverSession over a simulated lossy link, in one process, seeded. */
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <map>
+#include <random>
+#include <set>
+#include <vector>
+
+#include "facewire/protocol/receiver_session.h"
+#include "facewire/protocol/sender_session.h"
+
+using namespace facewire::protocol;
+using namespace std::chrono_literals;
+
+namespace {
+
+constexpr PeerId kReceiver = 1;
+
+SessionParams baseParams()
+{
+	SessionParams p;
+	p.width = 512;
+	p.height = 512;
+	p.frameRateNum = 30;
+	p.frameRateDen = 1;
+	return p;
+}
+
+std::vector<uint8_t> makeTexture(std::size_t size, uint32_t seed)
+{
+	std::mt19937 rng(seed);
+	std::vector<uint8_t> t(size);
+	for (uint8_t &b : t)
+		b = static_cast<uint8_t>(rng());
+	return t;
+}
+
+/* A face-like record that drifts a little between keyframes. */
+KeyframeRecord makeRecord(uint32_t frame, std::mt19937 &rng)
+{
+	std::normal_distribution<double> noise(0.0, 2.0);
+	KeyframeRecord r;
+	r.frame = frame;
+	for (int i = 0; i < 70; i++) {
+		r.coords.push_back(500 + 4 * i + static_cast<int32_t>(noise(rng)) + static_cast<int32_t>(frame / 3));
+		r.coords.push_back(400 + 3 * (i % 17) + static_cast<int32_t>(noise(rng)));
+	}
+	return r;
+}
+
+struct Impairment {
+	double loss = 0;
+	double duplicate = 0;
+	SessionTime maxJitter{ 0 };	/* uniform extra delay: reorders */
+};
+
+/* One direction of the link: datagrams in flight with their arrival times. */
+class Pipe
+{
+public:
+	Pipe(Impairment imp, uint32_t seed) : imp_(imp), rng_(seed) {}
+
+	void send(std::vector<uint8_t> bytes, SessionTime now)
+	{
+		std::uniform_real_distribution<double> u(0, 1);
+		if (u(rng_) < imp_.loss)
+			return;
+		const int copies = u(rng_) < imp_.duplicate ? 2 : 1;
+		for (int c = 0; c < copies; c++) {
+			const auto jitter = SessionTime(imp_.maxJitter.count() ? rng_() % imp_.maxJitter.count() : 0);
+			flight_.emplace(now + 5ms + jitter, bytes);
+		}
+	}
+	/* Everything that has arrived by now, in arrival order. */
+	std::vector<std::vector<uint8_t>> arrived(SessionTime now)
+	{
+		std::vector<std::vector<uint8_t>> out;
+		while (!flight_.empty() && flight_.begin()->first <= now) {
+			out.push_back(std::move(flight_.begin()->second));
+			flight_.erase(flight_.begin());
+		}
+		return out;
+	}
+
+	Impairment imp_;
+
+private:
+	std::mt19937 rng_;
+	std::multimap<SessionTime, std::vector<uint8_t>> flight_;
+};
+
+/* Sender, receiver and two pipes, stepped 1 ms at a time. */
+struct Link {
+	Link(const SenderConfig &sc, const ReceiverConfig &rc, Impairment down, Impairment up, uint32_t seed)
+		: sender(sc), receiver(rc), downPipe(down, seed), upPipe(up, seed + 1), rng(seed + 2)
+	{
+	}
+
+	void step(SessionTime now)
+	{
+		for (auto &o : sender.poll(now)) {
+			sentLog.emplace_back(now, o.bytes.size());
+			if (!o.to || *o.to == kReceiver)
+				if (receiverOn)
+					downPipe.send(std::move(o.bytes), now);
+		}
+		for (auto &bytes : downPipe.arrived(now))
+			take(receiver.onDatagram(bytes, now));
+		ReceiverPoll p = receiver.poll(now);
+		take(std::move(p.events));
+		for (auto &o : p.send)
+			upPipe.send(std::move(o.bytes), now);
+		for (auto &bytes : upPipe.arrived(now))
+			sender.onDatagram(kReceiver, bytes, now);
+	}
+
+	void take(std::vector<ReceiverEvent> events)
+	{
+		for (auto &e : events) {
+			if (auto *s = std::get_if<SessionStarted>(&e)) {
+				sessions.push_back(s->sessionId);
+				records.clear();
+				texture.clear();
+			} else if (auto *t = std::get_if<TextureComplete>(&e)) {
+				texture = t->bytes;
+			} else if (auto *k = std::get_if<KeyframesReceived>(&e)) {
+				for (auto &r : k->records) {
+					EXPECT_EQ(records.count(r.frame), 0u) << "frame delivered twice: " << r.frame;
+					records[r.frame] = r;
+				}
+			} else {
+				byes++;
+			}
+		}
+	}
+
+	/* Keyframes every 3 frames at 30 fps from t0 to t1. */
+	void run(SessionTime t0, SessionTime t1, bool keyframes = true)
+	{
+		for (SessionTime t = t0; t < t1; t += 1ms) {
+			if (keyframes && (t.count() / 1000) % periodMs == 0) {
+				KeyframeRecord r = makeRecord(nextFrame, rng);
+				nextFrame += 3;
+				ASSERT_TRUE(sender.pushKeyframe(r, t).ok());
+				pushed[r.frame] = r;
+			}
+			step(t);
+		}
+	}
+
+	SenderSession sender;
+	ReceiverSession receiver;
+	Pipe downPipe, upPipe;
+	std::mt19937 rng;
+	bool receiverOn = true;
+	int64_t periodMs = 100;
+	uint32_t nextFrame = 0;
+	std::map<uint32_t, KeyframeRecord> pushed;
+	std::map<uint32_t, KeyframeRecord> records;
+	std::vector<uint8_t> texture;
+	std::vector<uint32_t> sessions;
+	int byes = 0;
+	std::vector<std::pair<SessionTime, std::size_t>> sentLog;
+};
+
+SenderConfig senderConfig(uint32_t id)
+{
+	SenderConfig c;
+	c.sessionId = id;
+	c.textureRepeat = 0s; /* a return path: repairs only */
+	c.maxKbps = 200;
+	return c;
+}
+
+} /* namespace */
+
+TEST(SessionLink, TenPercentLossEveryKeyframeAndTextureViaNack)
+{
+	const auto tex = makeTexture(20000, 1);
+	Link link(senderConfig(0xabc), {}, { 0.10, 0.05, 20ms }, { 0.10, 0.05, 20ms }, 7);
+	ASSERT_TRUE(link.sender.start(baseParams(), tex, 0us).ok());
+	link.run(0us, 12s);
+
+	EXPECT_EQ(link.sessions, std::vector<uint32_t>{ 0xabc });
+	EXPECT_EQ(link.texture, tex);
+	EXPECT_GT(link.receiver.stats().nacksSent, 0u);
+	EXPECT_GT(link.sender.stats().repairsSent, 0u);
+	/* Redundancy 3: every keyframe but possibly the last two in flight, bit-exact. */
+	std::size_t missing = 0;
+	for (const auto &[frame, rec] : link.pushed) {
+		auto it = link.records.find(frame);
+		if (it == link.records.end()) {
+			missing += frame + 6 < link.nextFrame ? 1 : 0;
+			continue;
+		}
+		EXPECT_EQ(it->second, rec);
+	}
+	EXPECT_EQ(missing, 0u);
+	EXPECT_EQ(link.receiver.stats().keyframesLost, 0u);
+	EXPECT_GT(link.receiver.stats().keyframesRecovered, 0u);
+	EXPECT_GT(link.receiver.stats().duplicates, 0u);
+	EXPECT_GT(link.receiver.stats().reordered, 0u);
+}
+
+TEST(SessionLink, ThirtyPercentLossKeepsRunning)
+{
+	const auto tex = makeTexture(8000, 2);
+	Link link(senderConfig(0x30), {}, { 0.30, 0.05, 30ms }, { 0.30, 0, 0ms }, 11);
+	ASSERT_TRUE(link.sender.start(baseParams(), tex, 0us).ok());
+	link.run(0us, 20s);
+	const ReceiverStats &s = link.receiver.stats();
+	EXPECT_TRUE(link.receiver.active());
+	EXPECT_EQ(link.texture, tex);
+	/* Most keyframes still arrive; the lost ones are counted, not guessed. */
+	EXPECT_GT(link.records.size(), link.pushed.size() * 8 / 10);
+	const std::size_t missing = link.pushed.size() - link.records.size();
+	EXPECT_LE(s.keyframesLost, missing);
+	EXPECT_GE(s.keyframesLost + 3, missing);
+	EXPECT_GT(s.sequenceLost, 0u);
+}
+
+TEST(SessionLink, GarbageIsCountedAndChangesNothing)
+{
+	const auto tex = makeTexture(5000, 3);
+	Link clean(senderConfig(0x55), {}, {}, {}, 5);
+	Link dirty(senderConfig(0x55), {}, {}, {}, 5);
+	ASSERT_TRUE(clean.sender.start(baseParams(), tex, 0us).ok());
+	ASSERT_TRUE(dirty.sender.start(baseParams(), tex, 0us).ok());
+	clean.run(0us, 3s);
+
+	std::mt19937 rng(99);
+	uint64_t fed = 0;
+	for (SessionTime t = 0us; t < 3s; t += 1ms) {
+		if ((t.count() / 1000) % 100 == 0) {
+			KeyframeRecord r = makeRecord(dirty.nextFrame, dirty.rng);
+			dirty.nextFrame += 3;
+			ASSERT_TRUE(dirty.sender.pushKeyframe(r, t).ok());
+		}
+		/* Before the sender's own output: random bytes, and truncated or bit-flipped real datagrams. */
+		for (auto &o : dirty.sender.poll(t)) {
+			std::vector<uint8_t> cut(o.bytes.begin(), o.bytes.begin() + rng() % o.bytes.size());
+			std::vector<uint8_t> flipped = o.bytes;
+			flipped[3 + rng() % (flipped.size() - 3)] ^= static_cast<uint8_t>(1 + rng() % 255);
+			std::vector<uint8_t> noise(rng() % 1400);
+			for (auto &b : noise)
+				b = static_cast<uint8_t>(rng());
+			for (auto *g : { &cut, &flipped, &noise }) {
+				dirty.take(dirty.receiver.onDatagram(*g, t));
+				fed++;
+			}
+			dirty.take(dirty.receiver.onDatagram(o.bytes, t));
+		}
+		dirty.take(dirty.receiver.poll(t).events);
+	}
+	EXPECT_EQ(dirty.receiver.stats().malformedTotal, fed);
+	EXPECT_GT(dirty.receiver.stats().malformed[static_cast<int>(DecodeError::BadChecksum)], 0u);
+	EXPECT_EQ(dirty.sessions, clean.sessions);
+	EXPECT_EQ(dirty.texture, clean.texture);
+	EXPECT_EQ(dirty.records, clean.records);
+}
+
+TEST(SessionLink, LateReceiverWithoutReturnPathUsesRepeats)
+{
+	const auto tex = makeTexture(6000, 4);
+	SenderConfig sc = senderConfig(0x1a7e);
+	sc.textureRepeat = 2s;
+	ReceiverConfig rc;
+	rc.returnPath = false;
+	Link link(sc, rc, {}, {}, 9);
+	ASSERT_TRUE(link.sender.start(baseParams(), tex, 0us).ok());
+	link.receiverOn = false;
+	link.run(0us, 3s);
+	link.receiverOn = true;
+	link.run(3s, 8s);
+	EXPECT_EQ(link.sessions.size(), 1u);
+	EXPECT_EQ(link.texture, tex);
+	/* Keyframes that came before the SESSION are kept and delivered after it. */
+	EXPECT_GT(link.records.size(), 40u);
+	EXPECT_EQ(link.receiver.stats().sent.total().datagrams, 0u);
+}
+
+TEST(SessionLink, LateReceiverWithReturnPathAsks)
+{
+	const auto tex = makeTexture(6000, 5);
+	SenderConfig sc = senderConfig(0x1a7f);
+	sc.sessionRepeat = 30s; /* so only the REQUEST can bring the SESSION */
+	Link link(sc, {}, {}, {}, 10);
+	ASSERT_TRUE(link.sender.start(baseParams(), tex, 0us).ok());
+	link.receiverOn = false;
+	link.run(0us, 2s);
+	link.receiverOn = true;
+	link.run(2s, 6s);
+	EXPECT_EQ(link.sessions.size(), 1u);
+	EXPECT_EQ(link.texture, tex);
+	EXPECT_GT(link.receiver.stats().requestsSent + link.receiver.stats().nacksSent, 0u);
+	EXPECT_EQ(link.sender.stats().handshakenPeers, 1u);
+}
+
+TEST(SessionLink, NewSessionIdResetsReceiver)
+{
+	const auto texA = makeTexture(3000, 6), texB = makeTexture(4000, 7);
+	Link link(senderConfig(0xaaaa), {}, {}, {}, 12);
+	ASSERT_TRUE(link.sender.start(baseParams(), texA, 0us).ok());
+	link.run(0us, 2s);
+	ASSERT_EQ(link.texture, texA);
+
+	/* The sender restarts (no BYE: it crashed) with a new id and restarts its frame count. */
+	SenderSession old = std::move(link.sender);
+	link.sender = SenderSession(senderConfig(0xbbbb));
+	ASSERT_TRUE(link.sender.start(baseParams(), texB, 2s).ok());
+	link.nextFrame = 0;
+	link.pushed.clear();
+	link.run(2s, 4s);
+	EXPECT_EQ(link.sessions, (std::vector<uint32_t>{ 0xaaaa, 0xbbbb }));
+	EXPECT_EQ(link.receiver.sessionId(), 0xbbbbu);
+	EXPECT_EQ(link.texture, texB);
+	EXPECT_GE(link.records.size() + 2, link.pushed.size());
+
+	/* A delayed datagram of the old session changes nothing now. */
+	const uint64_t stale = link.receiver.stats().staleSession;
+	for (auto &o : old.poll(10s))
+		link.take(link.receiver.onDatagram(o.bytes, 4s));
+	EXPECT_GT(link.receiver.stats().staleSession, stale);
+	EXPECT_EQ(link.receiver.sessionId(), 0xbbbbu);
+}
+
+TEST(SessionLink, NoAmplificationToUnknownPeers)
+{
+	SenderSession s(senderConfig(0x5eed));
+	ASSERT_TRUE(s.start(baseParams(), makeTexture(20000, 8), 0us).ok());
+	for (SessionTime t = 0us; t < 5s; t += 10ms)
+		(void)s.poll(t); /* the texture pass is done */
+
+	constexpr PeerId kStranger = 66;
+	const auto req = encodeDatagram({ 0, 0x5eed, 0 }, Message{ Request{ kRequestKnown } });
+	Nack all{ s.params().fragmentCount, { { 0, s.params().fragmentCount } } };
+	const auto nack = encodeDatagram({ 0, 0x5eed, 1 }, Message{ all });
+	/* A forged HEARTBEAT that does not echo a sequence we sent proves nothing. */
+	Heartbeat h;
+	h.echoSequence = 123456;
+	const auto hb = encodeDatagram({ 0, 0x5eed, 2 }, Message{ h });
+	ASSERT_TRUE(req && nack && hb);
+
+	std::size_t toStranger = 0, toStream = 0;
+	SessionTime t = 5s;
+	for (int i = 0; i < 100; i++, t += 10ms) {
+		s.onDatagram(kStranger, *hb, t);
+		s.onDatagram(kStranger, *req, t);
+		s.onDatagram(kStranger, *nack, t);
+		for (auto &o : s.poll(t)) {
+			if (o.to)
+				toStranger += o.bytes.size();
+			else
+				toStream += o.bytes.size();
+		}
+	}
+	EXPECT_EQ(toStranger, 0u);
+	EXPECT_EQ(s.stats().repairsSent, 0u);
+	EXPECT_GT(s.stats().refused, 0u);
+	/* The only effect: SESSION repeats to the stream, at most one per minSessionGap. */
+	EXPECT_LE(toStream, (1s / s.config().minSessionGap + 1) * (kOverhead + kSessionBodySize) + 200);
+
+	/* Once the peer echoes a sequence it saw, it is answered, within the per-fragment cap. */
+	Heartbeat real;
+	real.echoSequence = s.stats().sent.total().datagrams - 1;
+	s.onDatagram(kStranger, *encodeDatagram({ 0, 0x5eed, 3 }, Message{ real }), t);
+	std::size_t repaired = 0;
+	for (SessionTime u = t; u < t + 5s; u += 10ms) {
+		s.onDatagram(kStranger, *hb, u);
+		s.onDatagram(kStranger, *encodeDatagram({ 0, 0x5eed, 3 }, Message{ real }), u);
+		s.onDatagram(kStranger, *nack, u);
+		for (auto &o : s.poll(u))
+			repaired += o.to && o.type == MessageType::BaseTexture;
+	}
+	EXPECT_EQ(repaired, std::size_t{ s.params().fragmentCount } * s.config().maxRepairsPerFragment);
+}
+
+TEST(SessionLink, RateNeverExceededKeyframesKeepFlowing)
+{
+	const auto tex = makeTexture(6000, 9);
+	SenderConfig sc = senderConfig(0x16);
+	sc.maxKbps = 16;
+	sc.textureRepeat = 5s;
+	Link link(sc, {}, {}, {}, 13);
+	/* 4 keyframes/s with redundancy 3 use about half of 16 kbit/s. */
+	link.periodMs = 250;
+	ASSERT_TRUE(link.sender.start(baseParams(), tex, 0us).ok());
+	link.run(0us, 20s);
+
+	/* Every window of one second ending at a send: at most 2000 bytes, headers included. */
+	const auto &log = link.sentLog;
+	std::size_t worst = 0;
+	for (std::size_t i = 0, j = 0; i < log.size(); i++) {
+		static std::size_t sum = 0;
+		if (i == 0)
+			sum = 0;
+		sum += log[i].second + kUdpIpv4HeaderSize;
+		while (log[j].first + 1s <= log[i].first)
+			sum -= log[j++].second + kUdpIpv4HeaderSize;
+		worst = std::max(worst, sum);
+	}
+	EXPECT_LE(worst, 2000u);
+	EXPECT_GT(worst, 1500u); /* and the budget is used */
+	EXPECT_EQ(link.texture, tex);
+	ASSERT_TRUE(link.receiver.stats().textureTime.has_value());
+	/* 6000 bytes beside ~9 kbit/s of (noisy, redundant) keyframes: 12.25 s measured. */
+	EXPECT_LT(*link.receiver.stats().textureTime, 15s);
+	EXPECT_EQ(link.sender.stats().keyframesDropped, 0u);
+	EXPECT_LT(link.sender.stats().maxKeyframeDelay, 150ms);
+	EXPECT_GE(link.records.size() + 2, link.pushed.size());
+	const auto &sent = link.sender.stats().sent;
+	EXPECT_EQ(sent[MessageType::Keyframe].wireBytes,
+		  sent[MessageType::Keyframe].bytes + kUdpIpv4HeaderSize * sent[MessageType::Keyframe].datagrams);
+}
