@@ -7,14 +7,24 @@
 
 #include "facewire/protocol/datagram.h"
 #include "facewire/protocol/keyframe_decoder.h"
+#include "facewire/protocol/receiver_session.h"
 #include "facewire/protocol/texture_reassembler.h"
 
 using namespace facewire::protocol;
 
 namespace {
 
+ReceiverConfig sessionConfig()
+{
+	ReceiverConfig c;
+	c.limits.maxTextureSize = 64 * 1024;
+	c.reorderCapacity = 8;
+	return c;
+}
+
 struct Receiver {
 	KeyframeDecoder keyframes{ kSchemeDlib68Iris2Points, 8 };
+	ReceiverSession session{ sessionConfig() };
 	/* Small, so the fuzzer reaches TooLarge and completion quickly. */
 	TextureReassembler texture{ 64 * 1024 };
 };
@@ -30,8 +40,13 @@ void checkRoundTrip(const Datagram &d)
 		__builtin_trap();
 }
 
-void feed(Receiver &rx, std::span<const uint8_t> bytes)
+void feed(Receiver &rx, std::span<const uint8_t> bytes, SessionTime now)
 {
+	/* The session sees every datagram, valid or not, and must stay within its caps. */
+	(void)rx.session.onDatagram(bytes, now);
+	(void)rx.session.poll(now);
+	if (rx.session.heldDatagrams() > 8)
+		__builtin_trap();
 	auto d = decodeDatagram(bytes);
 	if (!d) {
 		if (toString(d.error()) == nullptr)
@@ -65,7 +80,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
 	const std::span<const uint8_t> input(data, size);
 	Receiver single;
-	feed(single, input);
+	feed(single, input, SessionTime{ 0 });
 
 	Receiver stream;
 	std::size_t pos = 0;
@@ -74,7 +89,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 		pos += 2;
 		if (len > size - pos)
 			break;
-		feed(stream, input.subspan(pos, len));
+		/* 7 ms apart, so reorder holds and request timers expire along the way. */
+		feed(stream, input.subspan(pos, len), SessionTime{ static_cast<int64_t>(pos) * 7000 });
 		pos += len;
 	}
 	return 0;
