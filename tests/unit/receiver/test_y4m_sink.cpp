@@ -7,6 +7,9 @@
 #include <fstream>
 #include <iterator>
 
+#include <csignal>
+
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <opencv2/core.hpp>
@@ -170,4 +173,30 @@ TEST(Y4mSink, RoundTripThroughFfmpegAbove40dB)
 	printf("y4m -> ffmpeg -> bgr24: min PSNR %.2f dB over %d frames\n", minPsnr, n);
 	std::filesystem::remove(path);
 	std::filesystem::remove(raw);
+}
+
+TEST(Y4mSink, StdoutToAClosedPipeDoesNotKillTheProcess)
+{
+	/* In a child, stdout is a pipe whose reader is gone, and SIGPIPE has its default (fatal) action. */
+	int fds[2];
+	ASSERT_EQ(pipe(fds), 0);
+	const pid_t pid = fork();
+	ASSERT_GE(pid, 0);
+	if (pid == 0) {
+		signal(SIGPIPE, SIG_DFL);
+		dup2(fds[1], STDOUT_FILENO);
+		::close(fds[0]);
+		::close(fds[1]);
+		Y4mSink sink("-");
+		const bool opened = sink.open({ 16, 16 }, 25).empty();
+		const bool wrote = sink.write(cv::Mat(16, 16, CV_8UC3, cv::Scalar(1, 2, 3)), 0);
+		sink.close();
+		_exit(opened || wrote ? 1 : 42);
+	}
+	::close(fds[0]);
+	::close(fds[1]);
+	int status = 0;
+	ASSERT_EQ(waitpid(pid, &status, 0), pid);
+	ASSERT_FALSE(WIFSIGNALED(status)) << "killed by signal " << WTERMSIG(status);
+	EXPECT_EQ(WEXITSTATUS(status), 42);
 }

@@ -13,8 +13,9 @@ namespace facewire::receiver {
 /*
  * open() creates DIR (and parents) and fails when it cannot or when DIR is
  * not a writable directory. Files are named by the frame number the daemon
- * gives, so a gap in the numbers shows as a gap in the names. PNG level 1:
- * a 512x512 frame costs a few ms instead of tens at the default level.
+ * gives, so a gap in the numbers shows as a gap in the names. PNG level 1,
+ * and still ~27 ms per 512x512 photo-like frame on one core (measured): a
+ * sink for inspection and tests, not for 30 fps in real time.
  */
 class PngSink : public FrameSink
 {
