@@ -38,7 +38,7 @@ PlayoutTime Playout::dueTime(int64_t frame) const
 	return *capture0_ + framesToTime(frame, config_.fps) + config_.delay;
 }
 
-std::vector<int64_t> Playout::due(PlayoutTime now)
+std::vector<int64_t> Playout::due(PlayoutTime now, int64_t upTo)
 {
 	std::vector<int64_t> out;
 	if (!capture0_ || next_ < 0)
@@ -46,7 +46,7 @@ std::vector<int64_t> Playout::due(PlayoutTime now)
 	/* A sender gone quiet (or paused) must not make the receiver invent frames forever. */
 	const PlayoutTime stopAt = lastArrival_ + config_.idleStop + config_.delay;
 	const PlayoutTime until = std::min(now, stopAt);
-	while (dueTime(next_) <= until)
+	while (next_ <= upTo && dueTime(next_) <= until)
 		out.push_back(next_++);
 	return out;
 }

@@ -4,8 +4,7 @@
 
 #include <string>
 
-#include "facewire/common/keyframe_selector.h"
-#include "facewire/common/landmark_filter.h"
+#include "facewire/sender/stream_settings.h"
 
 namespace facewire::tools {
 
@@ -13,27 +12,13 @@ struct EvalOptions {
 	std::string input;
 	/* 0: every frame of the clip. */
 	int maxFrames = 0;
-	common::SelectorConfig selector{ 5, 4.0f, common::ThresholdMode::Pixels };
-	/*
-	 * 1 px: its 0.29 px RMS rounding error is far below the detector's own
-	 * 0.8-2.5 px jitter (talk_d3: MSE1 645.2 at 1 px vs 645.7 at 0.5 px),
-	 * and each halving of the step costs 1 bit per coordinate, 140 a keyframe.
-	 */
-	float quantStep = 1.0f;
-	/* JPEG quality of the base texture; 85 keeps a 512x512 face at ~20-30 KB. */
-	int textureQuality = 85;
-	/* Smooth landmark jitter before keyframe selection (our analysis; --no-smooth is the raw detector). */
-	bool smooth = true;
-	/* Smooth only what the selector sees and send the raw points: fewer keyframes, no lag. */
-	bool smoothSelectionOnly = false;
-	common::LandmarkFilterConfig filter;
+	sender::StreamSettings stream;
 	std::string mesh = "builtin";
 	std::string candidePath;
-	std::string modelPath = "/usr/share/dlib/shape_predictor_68_face_landmarks.dat";
-	double detectScale = 0.5;
 	std::string jsonPath;
 	std::string reportDir;
 	std::string videoPath;
+	std::string y4mPath;
 	std::string dumpKeyframesPath;
 	std::string landmarksPath;
 	bool sweep = false;

@@ -56,8 +56,8 @@ common::Result<ClipData, std::string> loadAndAnalyse(const EvalOptions &options)
 		return common::unexpected(source.error());
 
 	sender::DlibAnalyzerConfig acfg;
-	acfg.modelPath = options.modelPath;
-	acfg.detectScale = options.detectScale;
+	acfg.modelPath = options.stream.modelPath;
+	acfg.detectScale = options.stream.detectScale;
 	auto analyzer = sender::createDlibAnalyzer(acfg);
 	if (!analyzer)
 		return common::unexpected(analyzer.error());
@@ -71,7 +71,7 @@ common::Result<ClipData, std::string> loadAndAnalyse(const EvalOptions &options)
 
 	sender::Frame frame;
 	std::optional<cv::Rect> lastBox;
-	common::LandmarkFilter filter(options.filter);
+	common::LandmarkFilter filter(options.stream.filter);
 	while (limit < 0 || static_cast<int64_t>(clip.frames.size()) < limit) {
 		const sender::ReadStatus st = (*source)->read(frame);
 		if (st == sender::ReadStatus::End)
@@ -101,7 +101,7 @@ common::Result<ClipData, std::string> loadAndAnalyse(const EvalOptions &options)
 			if (clip.baseFrame < 0)
 				clip.baseFrame = static_cast<int64_t>(clip.frames.size());
 			lastBox = clipRect(common::landmarkBox(r.points, 0.1f), clip.size);
-			clip.points.push_back(options.smooth ? filter.filter(r.points, static_cast<float>(1.0 / clip.fps))
+			clip.points.push_back(options.stream.smooth ? filter.filter(r.points, static_cast<float>(1.0 / clip.fps))
 							     : r.points);
 		} else {
 			++clip.facesMissing;
@@ -188,7 +188,7 @@ common::Result<ModeResult, std::string> runMode(const ClipData &clip, const Base
 		const auto &a = clip.analysis[f];
 		const auto t0 = Clock::now();
 		/* Selection always sees the smoothed points; what is sent may be the raw ones. */
-		const common::FeatureVector &sent = options.smoothSelectionOnly ? a.points : clip.points[f];
+		const common::FeatureVector &sent = options.stream.smoothSelectionOnly ? a.points : clip.points[f];
 		pipeline.push(static_cast<int64_t>(f), a.faceFound, sent, clip.points[f], keys);
 		if (a.faceFound)
 			out.decisionNs.push_back(
@@ -201,7 +201,7 @@ common::Result<ModeResult, std::string> runMode(const ClipData &clip, const Base
 	setup.width = clip.size.width;
 	setup.height = clip.size.height;
 	setup.fps = clip.fps;
-	setup.quantStep = options.quantStep;
+	setup.quantStep = options.stream.quantStep;
 	setup.selector = selector;
 	setup.baseFrame = clip.baseFrame;
 	auto wire = transmit(setup, base.bytes, keys);
@@ -221,7 +221,7 @@ common::Result<ModeResult, std::string> runMode(const ClipData &clip, const Base
 	bool haveBase = false;
 	for (const auto &k : wire->keyframes) {
 		common::FeatureVector fv;
-		if (!common::dequantise(k.coords, options.quantStep, fv))
+		if (!common::dequantise(k.coords, options.stream.quantStep, fv))
 			return common::unexpected(fmt::format("keyframe {} has {} coordinates", k.frame, k.coords.size()));
 		track.addKeyframe(k.frame, fv);
 		out.keyframes.push_back(k.frame);

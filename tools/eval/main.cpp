@@ -15,6 +15,7 @@
 #include <sys/wait.h>
 
 #include "facewire/common/log.h"
+#include "facewire/receiver/sink_factory.h"
 
 #include "codec_compare.h"
 #include "eval_run.h"
@@ -136,31 +137,32 @@ int main(int argc, char **argv)
 		      "sent, `interp`: keyframes only)." };
 	app.add_option("--input,-i", opt.input, "Clip, image, image directory or printf pattern")->required();
 	app.add_option("--frames,-n", opt.maxFrames, "Use at most this many frames (0: all)")->check(CLI::NonNegativeNumber);
-	app.add_option("--lookahead,-N", opt.selector.lookahead, "Predictive frames N of the selector")
+	app.add_option("--lookahead,-N", opt.stream.selector.lookahead, "Predictive frames N of the selector")
 		->check(CLI::Range(1, 64))->capture_default_str();
-	app.add_option("--threshold,-t", opt.selector.threshold, "Reversal threshold (pixels, or IOD fraction)")
+	app.add_option("--threshold,-t", opt.stream.selector.threshold, "Reversal threshold (pixels, or IOD fraction)")
 		->check(CLI::PositiveNumber)->capture_default_str();
 	app.add_option("--threshold-mode", thresholdMode, "px (paper) or iod (fraction of the inter-ocular distance)")
 		->check(CLI::IsMember({ "px", "iod" }))->capture_default_str();
-	app.add_option("--quant-step", opt.quantStep, "Quantisation step of coordinates in pixels")
+	app.add_option("--quant-step", opt.stream.quantStep, "Quantisation step of coordinates in pixels")
 		->check(CLI::Range(1.0 / 64, 8.0))->capture_default_str();
-	app.add_option("--texture-quality", opt.textureQuality, "JPEG quality of the base texture")
+	app.add_option("--texture-quality", opt.stream.textureQuality, "JPEG quality of the base texture")
 		->check(CLI::Range(1, 100))->capture_default_str();
-	app.add_flag("!--no-smooth", opt.smooth, "Send the detector's raw landmarks (no One-Euro smoothing)");
-	app.add_flag("--smooth-selection-only", opt.smoothSelectionOnly,
+	app.add_flag("!--no-smooth", opt.stream.smooth, "Send the detector's raw landmarks (no One-Euro smoothing)");
+	app.add_flag("--smooth-selection-only", opt.stream.smoothSelectionOnly,
 		     "Smooth only the points the keyframe selector sees; send the raw ones");
-	app.add_option("--smooth-cutoff", opt.filter.minCutoffHz, "One-Euro minimum cut-off, Hz")
+	app.add_option("--smooth-cutoff", opt.stream.filter.minCutoffHz, "One-Euro minimum cut-off, Hz")
 		->check(CLI::Range(0.01, 100.0))->capture_default_str();
-	app.add_option("--smooth-beta", opt.filter.beta, "One-Euro speed coefficient, 1/px")
+	app.add_option("--smooth-beta", opt.stream.filter.beta, "One-Euro speed coefficient, 1/px")
 		->check(CLI::Range(0.0, 10.0))->capture_default_str();
 	app.add_option("--mesh", opt.mesh, "builtin or candide3")->check(CLI::IsMember({ "builtin", "candide3" }))->capture_default_str();
 	app.add_option("--candide", opt.candidePath, "CANDIDE-3 .wfm file (with --mesh candide3)");
-	app.add_option("--model", opt.modelPath, "dlib 68-point shape predictor")->capture_default_str();
-	app.add_option("--detect-scale", opt.detectScale, "Downscale of the frame for face detection")
+	app.add_option("--model", opt.stream.modelPath, "dlib 68-point shape predictor")->capture_default_str();
+	app.add_option("--detect-scale", opt.stream.detectScale, "Downscale of the frame for face detection")
 		->check(CLI::Range(0.1, 1.0))->capture_default_str();
 	app.add_option("--json", opt.jsonPath, "Write the results as JSON here");
 	app.add_option("--report", opt.reportDir, "Write an HTML report (and frames, plots) into this directory");
 	app.add_option("--video", opt.videoPath, "Write the interp reconstruction as an H.264 video");
+	app.add_option("--y4m", opt.y4mPath, "Write the interp reconstruction as raw YUV4MPEG2 (what a receiver's y4m sink gets)");
 	app.add_option("--dump-keyframes", opt.dumpKeyframesPath, "Write a hex dump of KEYFRAME datagrams here");
 	app.add_option("--landmarks", opt.landmarksPath, "Write every frame's feature vector as CSV here");
 	app.add_flag("--sweep", opt.sweep, "Also run N in {3,5,7} x several thresholds (paper Fig. 6)");
@@ -175,7 +177,7 @@ int main(int argc, char **argv)
 	}
 
 	opt.progress = !quiet;
-	opt.selector.mode = thresholdMode == "px" ? common::ThresholdMode::Pixels : common::ThresholdMode::InterOcular;
+	opt.stream.selector.mode = thresholdMode == "px" ? common::ThresholdMode::Pixels : common::ThresholdMode::InterOcular;
 	if (!common::setLogLevel(logLevel.c_str())) {
 		fmt::print(stderr, "facewire-eval: unknown log level '{}'\n", logLevel);
 		return kExitUsage;
@@ -199,7 +201,7 @@ int main(int argc, char **argv)
 	const ClipData &clip = *clipResult;
 	const std::size_t n = clip.frames.size();
 
-	auto base = encodeBaseTexture(clip, opt.textureQuality);
+	auto base = encodeBaseTexture(clip, opt.stream.textureQuality);
 	if (!base) {
 		fmt::print(stderr, "facewire-eval: {}\n", base.error());
 		return kExitFailed;
@@ -230,7 +232,7 @@ int main(int argc, char **argv)
 
 	if (opt.progress)
 		FW_LOG(Eval, info, "mode key: every frame's feature vector");
-	auto key = runMode(clip, *base, opt, opt.selector, sender::KeyframeMode::Every, sampler("key"));
+	auto key = runMode(clip, *base, opt, opt.stream.selector, sender::KeyframeMode::Every, sampler("key"));
 	if (!key) {
 		fmt::print(stderr, "facewire-eval: key mode: {}\n", key.error());
 		return kExitFailed;
@@ -243,16 +245,28 @@ int main(int argc, char **argv)
 			return kExitFailed;
 		}
 	}
+	std::unique_ptr<receiver::FrameSink> y4m;
+	if (!opt.y4mPath.empty()) {
+		auto sink = receiver::createSink("y4m:" + opt.y4mPath);
+		std::string err = sink ? (*sink)->open(clip.size, clip.fps) : sink.error();
+		if (!err.empty()) {
+			fmt::print(stderr, "facewire-eval: --y4m {}: {}\n", opt.y4mPath, err);
+			return kExitFailed;
+		}
+		y4m = std::move(*sink);
+	}
 	FrameCallback interpSample = sampler("interp");
 	if (opt.progress)
-		FW_LOG(Eval, info, "mode interp: keyframes only (N = {}, threshold {} {})", opt.selector.lookahead,
-		       opt.selector.threshold, thresholdModeName(opt.selector.mode));
-	auto interp = runMode(clip, *base, opt, opt.selector, sender::KeyframeMode::Interp,
+		FW_LOG(Eval, info, "mode interp: keyframes only (N = {}, threshold {} {})", opt.stream.selector.lookahead,
+		       opt.stream.selector.threshold, thresholdModeName(opt.stream.selector.mode));
+	auto interp = runMode(clip, *base, opt, opt.stream.selector, sender::KeyframeMode::Interp,
 			      [&](int64_t f, const cv::Mat &img) {
 				      if (interpSample)
 					      interpSample(f, img);
 				      if (video.isOpen())
 					      video.write(img);
+				      if (y4m)
+					      y4m->write(img, f);
 			      });
 	if (!interp) {
 		fmt::print(stderr, "facewire-eval: interp mode: {}\n", interp.error());
@@ -262,6 +276,8 @@ int main(int argc, char **argv)
 		fmt::print(stderr, "facewire-eval: ffmpeg failed writing {}\n", opt.videoPath);
 		return kExitFailed;
 	}
+	if (y4m)
+		y4m->close();
 	const ModeResult baseline = runBaseline(clip, *base, sampler("baseline"));
 	if (!sampleFrames.empty())
 		for (int64_t f : sampleFrames)
@@ -280,17 +296,17 @@ int main(int argc, char **argv)
 	if (clip.truncated)
 		out["truncated_reason"] = clip.truncatedReason;
 	out["settings"] = {
-		{ "lookahead", opt.selector.lookahead },
-		{ "threshold", rounded(opt.selector.threshold) },
-		{ "threshold_mode", thresholdModeName(opt.selector.mode) },
-		{ "quant_step", rounded(opt.quantStep) },
-		{ "texture_quality", opt.textureQuality },
+		{ "lookahead", opt.stream.selector.lookahead },
+		{ "threshold", rounded(opt.stream.selector.threshold) },
+		{ "threshold_mode", thresholdModeName(opt.stream.selector.mode) },
+		{ "quant_step", rounded(opt.stream.quantStep) },
+		{ "texture_quality", opt.stream.textureQuality },
 		{ "mesh", opt.mesh },
-		{ "smooth", opt.smooth },
-		{ "smooth_selection_only", opt.smoothSelectionOnly },
-		{ "smooth_cutoff_hz", rounded(opt.filter.minCutoffHz) },
-		{ "smooth_beta", rounded(opt.filter.beta) },
-		{ "detect_scale", opt.detectScale },
+		{ "smooth", opt.stream.smooth },
+		{ "smooth_selection_only", opt.stream.smoothSelectionOnly },
+		{ "smooth_cutoff_hz", rounded(opt.stream.filter.minCutoffHz) },
+		{ "smooth_beta", rounded(opt.stream.filter.beta) },
+		{ "detect_scale", opt.stream.detectScale },
 	};
 	out["faces"] = { { "found", clip.facesFound }, { "missing", clip.facesMissing },
 			 { "base_frame", clip.baseFrame } };
@@ -342,9 +358,9 @@ int main(int argc, char **argv)
 		json sweep = json::array();
 		for (int lookahead : { 3, 5, 7 }) {
 			for (float thr : { 1.0f, 2.0f, 3.0f, 4.0f, 6.0f, 8.0f }) {
-				common::SelectorConfig sc = opt.selector;
+				common::SelectorConfig sc = opt.stream.selector;
 				sc.lookahead = lookahead;
-				sc.threshold = opt.selector.mode == common::ThresholdMode::Pixels ? thr : thr / 100.0f;
+				sc.threshold = opt.stream.selector.mode == common::ThresholdMode::Pixels ? thr : thr / 100.0f;
 				auto r = runMode(clip, *base, opt, sc, sender::KeyframeMode::Interp);
 				if (!r) {
 					fmt::print(stderr, "facewire-eval: sweep: {}\n", r.error());

@@ -88,3 +88,12 @@ TEST(Playout, ResetStartsOver)
 	p.onKeyframe(7, t0 + 2s);
 	EXPECT_EQ(p.due(t0 + 2s + 200ms), (std::vector<int64_t>{ 7 }));
 }
+
+TEST(Playout, NothingBeyondTheCallersHorizon)
+{
+	Playout p(config());
+	p.onKeyframe(0, t0);
+	EXPECT_EQ(p.due(t0 + 10s, 2), (std::vector<int64_t>{ 0, 1, 2 }));
+	/* The horizon moves on (a keyframe arrived): the waiting frames come out, in order. */
+	EXPECT_EQ(p.due(t0 + 10s, 4), (std::vector<int64_t>{ 3, 4 }));
+}

@@ -43,8 +43,13 @@ public:
 
 	void onKeyframe(int64_t frame, PlayoutTime arrival);
 
-	/* Frame numbers due at `now` and not handed out yet, oldest first. */
-	std::vector<int64_t> due(PlayoutTime now);
+	/*
+	 * Frame numbers due at `now` and not handed out yet, oldest first, none
+	 * beyond upTo: the caller's horizon (the receiver's is its newest
+	 * keyframe: frames past it wait for the next one instead of being
+	 * invented).
+	 */
+	std::vector<int64_t> due(PlayoutTime now, int64_t upTo = INT64_MAX);
 
 	/* When the next frame falls due (to sleep until), if the clock runs. */
 	std::optional<PlayoutTime> nextDue() const;

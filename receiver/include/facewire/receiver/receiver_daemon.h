@@ -1,0 +1,37 @@
+/* SPDX-License-Identifier: MIT */
+/* facewire-receiver's work: listen, reassemble, reconstruct, play out to sinks; one io_context thread. */
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace facewire::receiver {
+
+struct ReceiverDaemonConfig {
+	std::string listen;
+	std::vector<std::string> sinks;
+	bool exitAfterBye = false;
+	std::string keyFile;
+	std::string keyEnv;
+	std::string statsJson;
+	/* Playout delay = lookahead N / fps + this network allowance. */
+	double jitterMs = 120;
+	/* Multicast receivers may have no way back to the sender. */
+	bool returnPath = true;
+	std::string mesh = "builtin";
+	std::string candidePath;
+	/* A stats line in the log this often; 0 = never. */
+	double statsIntervalSeconds = 5;
+};
+
+inline constexpr int kReceiverExitOk = 0;
+inline constexpr int kReceiverExitFailed = 1;
+inline constexpr int kReceiverExitUsage = 2;
+inline constexpr int kReceiverExitSink = 3;
+inline constexpr int kReceiverExitNetwork = 4;
+inline constexpr int kReceiverExitKey = 5;
+
+/* Runs until SIGINT/SIGTERM, or the session's BYE with exitAfterBye; returns the exit code. */
+int runReceiverDaemon(const ReceiverDaemonConfig &config);
+
+} /* namespace facewire::receiver */

@@ -1,0 +1,42 @@
+/* SPDX-License-Identifier: MIT */
+/* facewire-sender's work: read, analyse, select keyframes, send; one io_context thread. */
+#pragma once
+
+#include <string>
+
+#include "facewire/sender/stream_settings.h"
+
+namespace facewire::sender {
+
+struct SenderDaemonConfig {
+	std::string input;
+	std::string dest;
+	/* Stop after this many frames (0: the whole input). */
+	int64_t maxFrames = 0;
+	StreamSettings stream;
+	/* Link rate including UDP/IP headers; 0 = unlimited. */
+	double maxKbps = 0;
+	/* Records per KEYFRAME datagram: the new keyframe and the ones before it. */
+	unsigned redundancy = 3;
+	/* Pre-shared key for the encrypted mode: a file, or an environment variable's name. */
+	std::string keyFile;
+	std::string keyEnv;
+	std::string statsJson;
+	/* After the input ends, how long to keep answering repairs before BYE. */
+	double lingerSeconds = 0.5;
+	/* Read a clip at its own frame rate, as a camera delivers (false: as fast as analysis goes). */
+	bool realtime = true;
+};
+
+/* Exit codes, documented in docs/operations.md. */
+inline constexpr int kSenderExitOk = 0;
+inline constexpr int kSenderExitFailed = 1;
+inline constexpr int kSenderExitUsage = 2;
+inline constexpr int kSenderExitInput = 3;
+inline constexpr int kSenderExitNetwork = 4;
+inline constexpr int kSenderExitKey = 5;
+
+/* Runs until the input ends (BYE sent) or SIGINT/SIGTERM; returns the exit code. */
+int runSenderDaemon(const SenderDaemonConfig &config);
+
+} /* namespace facewire::sender */

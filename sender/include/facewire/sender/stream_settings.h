@@ -1,0 +1,32 @@
+/* SPDX-License-Identifier: MIT */
+/* What a sender stream is made with: one set of defaults for the daemon and the eval tool. */
+#pragma once
+
+#include <string>
+
+#include "facewire/common/keyframe_selector.h"
+#include "facewire/common/landmark_filter.h"
+
+namespace facewire::sender {
+
+struct StreamSettings {
+	/* The paper's N = 5 and 4 px. */
+	common::SelectorConfig selector{ 5, 4.0f, common::ThresholdMode::Pixels };
+	/*
+	 * 1 px: its 0.29 px RMS rounding error is far below the detector's own
+	 * 0.8-2.5 px jitter (talk_d3: MSE1 645.2 at 1 px vs 645.7 at 0.5 px),
+	 * and each halving of the step costs 1 bit per coordinate, 140 a keyframe.
+	 */
+	float quantStep = 1.0f;
+	/* JPEG quality of the base texture; 85 keeps a 512x512 face at ~20-35 KB. */
+	int textureQuality = 85;
+	/* Smooth landmark jitter before keyframe selection (false: the raw detector). */
+	bool smooth = true;
+	/* Smooth only what the selector sees and send the raw points: fewer keyframes, no lag. */
+	bool smoothSelectionOnly = false;
+	common::LandmarkFilterConfig filter;
+	std::string modelPath = "/usr/share/dlib/shape_predictor_68_face_landmarks.dat";
+	double detectScale = 0.5;
+};
+
+} /* namespace facewire::sender */

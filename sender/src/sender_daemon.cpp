@@ -1,0 +1,397 @@
+/* SPDX-License-Identifier: MIT */
+/* The sender daemon: frame clock, analysis, keyframes, session and link on one thread. */
+#include "facewire/sender/sender_daemon.h"
+
+#include <chrono>
+#include <fstream>
+#include <optional>
+
+#include <asio.hpp>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "facewire/common/log.h"
+#include "facewire/common/quantization.h"
+#include "facewire/protocol/key_file.h"
+#include "facewire/protocol/replay_window.h"
+#include "facewire/protocol/secure_channel.h"
+#include "facewire/protocol/sender_session.h"
+#include "facewire/protocol/transport/address.h"
+#include "facewire/protocol/transport/link.h"
+#include "facewire/sender/dlib_face_analyzer.h"
+#include "facewire/sender/file_frame_source.h"
+#include "facewire/sender/keyframe_pipeline.h"
+
+namespace facewire::sender {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+namespace proto = facewire::protocol;
+namespace transport = facewire::protocol::transport;
+
+const char *typeName(uint8_t t)
+{
+	static const char *names[] = { "unknown", "session", "base_texture", "keyframe", "bye", "nack", "heartbeat", "request" };
+	return t < std::size(names) ? names[t] : "unknown";
+}
+
+nlohmann::json trafficJson(const proto::TrafficCounters &c)
+{
+	nlohmann::json j;
+	for (uint8_t t = 1; t <= proto::kMaxMessageType; ++t) {
+		const auto &b = c.byType[t];
+		if (b.datagrams)
+			j[typeName(t)] = { { "datagrams", b.datagrams }, { "bytes", b.bytes }, { "wire_bytes", b.wireBytes } };
+	}
+	const auto total = c.total();
+	j["total"] = { { "datagrams", total.datagrams }, { "bytes", total.bytes }, { "wire_bytes", total.wireBytes } };
+	return j;
+}
+
+class SenderDaemon
+{
+public:
+	explicit SenderDaemon(const SenderDaemonConfig &config)
+		: config_(config), pipeline_(config.stream.selector, KeyframeMode::Interp),
+		  filter_(config.stream.filter), frameTimer_(io_), pollTimer_(io_), signals_(io_, SIGINT, SIGTERM)
+	{
+	}
+
+	int run();
+
+private:
+	proto::SessionTime now() const
+	{
+		return std::chrono::duration_cast<proto::SessionTime>(Clock::now() - start_);
+	}
+
+	int setUp();
+	void onFrameTick();
+	void sendAll(std::vector<proto::Outgoing> out);
+	void schedulePoll();
+	void onDatagram(transport::PeerId from, std::span<const uint8_t> bytes);
+	void finish(const char *why);
+	void writeStats();
+
+	SenderDaemonConfig config_;
+	asio::io_context io_;
+	Clock::time_point start_ = Clock::now();
+	std::unique_ptr<FrameSource> source_;
+	std::unique_ptr<FaceAnalyzer> analyzer_;
+	KeyframePipeline pipeline_;
+	common::LandmarkFilter filter_;
+	std::unique_ptr<transport::Link> link_;
+	std::optional<proto::SenderSession> session_;
+	proto::SenderConfig sessionConfig_;
+	std::optional<proto::SecureChannel> secure_;
+	proto::ReplayTracker replay_;
+	asio::steady_timer frameTimer_;
+	asio::steady_timer pollTimer_;
+	asio::signal_set signals_;
+	int64_t frameIndex_ = 0;
+	Clock::time_point nextFrameAt_;
+	int64_t facesMissing_ = 0;
+	int64_t keyframes_ = 0;
+	bool ended_ = false;
+	bool finished_ = false;
+	int exitCode_ = kSenderExitOk;
+	uint64_t sealErrors_ = 0, openErrors_ = 0;
+};
+
+int SenderDaemon::setUp()
+{
+	auto source = openFileSource(config_.input);
+	if (!source) {
+		FW_LOG(Capture, error, "{}", source.error());
+		return kSenderExitInput;
+	}
+	source_ = std::move(*source);
+
+	DlibAnalyzerConfig acfg;
+	acfg.modelPath = config_.stream.modelPath;
+	acfg.detectScale = config_.stream.detectScale;
+	auto analyzer = createDlibAnalyzer(acfg);
+	if (!analyzer) {
+		FW_LOG(Analysis, error, "{}", analyzer.error());
+		return kSenderExitInput;
+	}
+	analyzer_ = std::move(*analyzer);
+
+	if (!config_.keyFile.empty() || !config_.keyEnv.empty()) {
+		auto key = !config_.keyFile.empty() ? proto::loadKeyFile(config_.keyFile)
+						    : proto::loadKeyFromEnv(config_.keyEnv.c_str());
+		if (!key) {
+			FW_LOG(Net, error, "key: {}", key.error());
+			return kSenderExitKey;
+		}
+		secure_.emplace(std::move(*key), proto::SecureRole::Sender);
+	}
+
+	auto dest = transport::parseAddress(config_.dest);
+	if (!dest) {
+		FW_LOG(Net, error, "--dest {}: {}", config_.dest, dest.error().message);
+		return kSenderExitNetwork;
+	}
+	auto link = transport::openSenderLink(io_, *dest);
+	if (!link) {
+		FW_LOG(Net, error, "--dest {}: {}", config_.dest, link.error().message);
+		return kSenderExitNetwork;
+	}
+	link_ = std::move(*link);
+	link_->setReceiveHandler([this](transport::PeerId from, std::span<const uint8_t> bytes) { onDatagram(from, bytes); });
+
+	sessionConfig_.sessionId = proto::SecureChannel::randomSessionId();
+	sessionConfig_.redundancy = config_.redundancy;
+	sessionConfig_.maxKbps = config_.maxKbps;
+	sessionConfig_.ipHeaderSize = dest->isV6() ? transport::kUdpIpv6Overhead : transport::kUdpIpv4Overhead;
+	sessionConfig_.authenticatedLink = secure_.has_value();
+	/* Sealing adds 12 bytes: keep every sealed fragment within the 1200-byte datagram. */
+	if (secure_)
+		sessionConfig_.fragmentSize = static_cast<uint16_t>(proto::kMaxSecureFragmentPayload);
+	session_.emplace(sessionConfig_);
+	FW_LOG(Net, info, "session {:08x} to {} ({}{})", sessionConfig_.sessionId, dest->toString(),
+	       secure_ ? "encrypted" : "plain",
+	       config_.maxKbps > 0 ? fmt::format(", {} kbit/s", config_.maxKbps) : std::string());
+	return kSenderExitOk;
+}
+
+void SenderDaemon::sendAll(std::vector<proto::Outgoing> out)
+{
+	for (auto &o : out) {
+		std::optional<transport::PeerId> to;
+		if (o.to)
+			to = transport::PeerId{ static_cast<uint32_t>(*o.to) };
+		if (secure_) {
+			auto sealed = secure_->seal(o.bytes);
+			if (!sealed) {
+				++sealErrors_;
+				continue;
+			}
+			link_->send(*sealed, to);
+		} else {
+			link_->send(o.bytes, to);
+		}
+	}
+}
+
+void SenderDaemon::schedulePoll()
+{
+	if (!session_ || finished_)
+		return;
+	const proto::SessionTime wake = session_->nextWakeup();
+	if (wake == proto::kNever)
+		return;
+	pollTimer_.expires_at(start_ + wake);
+	pollTimer_.async_wait([this](const std::error_code &ec) {
+		if (ec || finished_)
+			return;
+		sendAll(session_->poll(now()));
+		schedulePoll();
+	});
+}
+
+void SenderDaemon::onDatagram(transport::PeerId from, std::span<const uint8_t> bytes)
+{
+	if (!session_ || finished_)
+		return;
+	if (secure_) {
+		auto opened = secure_->open(bytes, replay_);
+		if (!opened) {
+			/* Forged, replayed or plain datagrams never reach the session. */
+			++openErrors_;
+			return;
+		}
+		session_->onDatagram(from.value, *opened, now());
+	} else {
+		session_->onDatagram(from.value, bytes, now());
+	}
+	sendAll(session_->poll(now()));
+	schedulePoll();
+}
+
+void SenderDaemon::onFrameTick()
+{
+	if (ended_)
+		return;
+	Frame frame;
+	const bool done = config_.maxFrames > 0 && frameIndex_ >= config_.maxFrames;
+	const ReadStatus st = done ? ReadStatus::End : source_->read(frame);
+	if (st != ReadStatus::Ok) {
+		if (st == ReadStatus::Error)
+			FW_LOG(Capture, warn, "{}: {}", source_->describe(), source_->lastError());
+		std::vector<Keyframe> keys;
+		pipeline_.finish(keys);
+		for (const auto &k : keys)
+			if (session_->running())
+				(void)session_->pushKeyframe({ static_cast<uint32_t>(k.frame), common::quantise(k.points, config_.stream.quantStep) }, now());
+		keyframes_ += static_cast<int64_t>(keys.size());
+		sendAll(session_->poll(now()));
+		ended_ = true;
+		/* Keep answering repairs for a moment, then BYE. */
+		frameTimer_.expires_after(std::chrono::milliseconds(static_cast<int64_t>(config_.lingerSeconds * 1000)));
+		frameTimer_.async_wait([this](const std::error_code &ec) {
+			if (!ec)
+				finish("end of input");
+		});
+		schedulePoll();
+		return;
+	}
+
+	const int64_t f = frameIndex_++;
+	AnalysisResult r = analyzer_->analyze(frame.bgr);
+	common::FeatureVector smoothed = r.points;
+	if (r.faceFound) {
+		smoothed = config_.stream.smooth ? filter_.filter(r.points, static_cast<float>(1.0 / source_->fps())) : r.points;
+	} else {
+		filter_.reset();
+		++facesMissing_;
+	}
+
+	if (r.faceFound && !session_->running()) {
+		/* The first face frame is the base texture (and the first keyframe). */
+		std::vector<uint8_t> jpeg;
+		cv::imencode(".jpg", frame.bgr, jpeg, { cv::IMWRITE_JPEG_QUALITY, config_.stream.textureQuality });
+		proto::SessionParams params;
+		params.width = static_cast<uint16_t>(frame.bgr.cols);
+		params.height = static_cast<uint16_t>(frame.bgr.rows);
+		const double fps = source_->fps();
+		params.frameRateDen = std::abs(fps - std::round(fps)) < 1e-6 ? 1 : 1001;
+		params.frameRateNum = static_cast<uint32_t>(std::lround(fps * params.frameRateDen));
+		params.quantStep = static_cast<uint16_t>(std::lround(config_.stream.quantStep * 1024.0f));
+		params.lookahead = static_cast<uint8_t>(config_.stream.selector.lookahead);
+		params.thresholdMode = config_.stream.selector.mode == common::ThresholdMode::Pixels
+					       ? proto::ThresholdMode::Pixels
+					       : proto::ThresholdMode::RelativeIod;
+		params.threshold = static_cast<uint32_t>(std::lround(config_.stream.selector.threshold * proto::kThresholdUnitsPerUnit));
+		params.baseFrame = static_cast<uint32_t>(f);
+		auto started = session_->start(params, std::move(jpeg), now());
+		if (!started) {
+			FW_LOG(Proto, error, "cannot start the session: {}", proto::toString(started.error()));
+			exitCode_ = kSenderExitFailed;
+			finish("session error");
+			return;
+		}
+		FW_LOG(Proto, info, "base texture: frame {}, {} bytes in {} fragments", f, started->textureSize,
+		       started->fragmentCount);
+	}
+
+	std::vector<Keyframe> keys;
+	const common::FeatureVector &sent = config_.stream.smoothSelectionOnly ? r.points : smoothed;
+	pipeline_.push(f, r.faceFound, sent, smoothed, keys);
+	for (const auto &k : keys) {
+		if (!session_->running())
+			continue;
+		auto pushed = session_->pushKeyframe({ static_cast<uint32_t>(k.frame), common::quantise(k.points, config_.stream.quantStep) }, now());
+		if (!pushed)
+			FW_LOG(Proto, warn, "keyframe {}: {}", k.frame, proto::toString(pushed.error()));
+		++keyframes_;
+	}
+	if (session_->running())
+		sendAll(session_->poll(now()));
+	schedulePoll();
+
+	/* On the clip's own clock: a late frame is read at once, never bunched later. */
+	nextFrameAt_ += std::chrono::microseconds(static_cast<int64_t>(1e6 / source_->fps()));
+	if (!config_.realtime || nextFrameAt_ < Clock::now())
+		nextFrameAt_ = std::max(nextFrameAt_, Clock::now() - std::chrono::milliseconds(100));
+	frameTimer_.expires_at(config_.realtime ? nextFrameAt_ : Clock::now());
+	frameTimer_.async_wait([this](const std::error_code &ec) {
+		if (!ec)
+			onFrameTick();
+	});
+}
+
+void SenderDaemon::finish(const char *why)
+{
+	if (finished_)
+		return;
+	FW_LOG(Net, info, "stopping ({}): {} frames, {} keyframes, {} without a face", why, frameIndex_, keyframes_,
+	       facesMissing_);
+	if (session_ && session_->running()) {
+		/* BYE three times, 20 ms apart: a lost BYE only delays a receiver's exit. */
+		auto bye = session_->stop(now());
+		sendAll(bye);
+		for (int i = 1; i <= 2; ++i) {
+			auto t = std::make_shared<asio::steady_timer>(io_, std::chrono::milliseconds(20 * i));
+			t->async_wait([this, t, bye](const std::error_code &) { sendAll(bye); });
+		}
+	}
+	finished_ = true;
+	frameTimer_.cancel();
+	pollTimer_.cancel();
+	signals_.cancel();
+	auto t = std::make_shared<asio::steady_timer>(io_, std::chrono::milliseconds(80));
+	t->async_wait([this, t](const std::error_code &) {
+		link_->close();
+	});
+}
+
+void SenderDaemon::writeStats()
+{
+	if (config_.statsJson.empty() || !session_)
+		return;
+	const auto &s = session_->stats();
+	nlohmann::json j;
+	j["session_id"] = fmt::format("{:08x}", sessionConfig_.sessionId);
+	j["frames"] = frameIndex_;
+	j["faces_missing"] = facesMissing_;
+	j["keyframes"] = keyframes_;
+	j["sent"] = trafficJson(s.sent);
+	j["received"] = trafficJson(s.received);
+	j["malformed"] = s.malformed;
+	j["refused"] = s.refused;
+	j["repairs_sent"] = s.repairsSent;
+	j["repairs_capped"] = s.repairsCapped;
+	j["keyframes_dropped"] = s.keyframesDropped;
+	j["texture_passes"] = s.texturePasses;
+	j["max_keyframe_delay_ms"] = static_cast<double>(s.maxKeyframeDelay.count()) / 1000.0;
+	j["secure_open_errors"] = openErrors_;
+	j["link"] = { { "datagrams_sent", link_->counters().datagramsSent },
+		      { "wire_bytes_sent", link_->counters().wireBytesSent },
+		      { "send_errors", link_->counters().sendErrors } };
+	std::ofstream(config_.statsJson) << j.dump(2) << "\n";
+}
+
+int SenderDaemon::run()
+{
+	if (int rc = setUp(); rc != kSenderExitOk)
+		return rc;
+	signals_.async_wait([this](const std::error_code &ec, int sig) {
+		if (!ec)
+			finish(sig == SIGINT ? "SIGINT" : "SIGTERM");
+	});
+	/* TCP connects in the background: the first frame (and the texture) waits for it, up to 5 s. */
+	auto waitLink = std::make_shared<std::function<void(int)>>();
+	*waitLink = [this, waitLink](int triesLeft) {
+		if (finished_)
+			return;
+		if (link_->connected() || triesLeft == 0) {
+			if (!link_->connected())
+				FW_LOG(Net, warn, "{}: not connected yet, sending anyway", config_.dest);
+			nextFrameAt_ = Clock::now();
+			onFrameTick();
+			return;
+		}
+		frameTimer_.expires_after(std::chrono::milliseconds(20));
+		frameTimer_.async_wait([waitLink, triesLeft](const std::error_code &ec) {
+			if (!ec)
+				(*waitLink)(triesLeft - 1);
+		});
+	};
+	asio::post(io_, [waitLink] { (*waitLink)(250); });
+	io_.run();
+	*waitLink = nullptr;
+	writeStats();
+	return exitCode_;
+}
+
+} /* namespace */
+
+int runSenderDaemon(const SenderDaemonConfig &config)
+{
+	SenderDaemon daemon(config);
+	return daemon.run();
+}
+
+} /* namespace facewire::sender */

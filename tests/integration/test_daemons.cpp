@@ -1,0 +1,344 @@
+/* SPDX-License-Identifier: MIT */
+/* facewire-sender and facewire-receiver as separate processes on 127.0.0.1. */
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <nlohmann/json.hpp>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+extern char **environ;
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+const fs::path kBin = FACEWIRE_BIN_DIR;
+const fs::path kShared = FACEWIRE_SHARED_DIR;
+constexpr int kFrames = 60;
+
+fs::path scratch()
+{
+	static const fs::path dir = [] {
+		char tmpl[] = "/tmp/facewire-daemons-XXXXXX";
+		return fs::path(mkdtemp(tmpl));
+	}();
+	return dir;
+}
+
+/* A child process with its stderr in a file; killed if still running at destruction. */
+class Process
+{
+public:
+	Process(const std::string &tool, std::vector<std::string> args, const std::string &log)
+	{
+		args.insert(args.begin(), (kBin / tool).string());
+		std::vector<char *> argv;
+		for (auto &a : args)
+			argv.push_back(a.data());
+		argv.push_back(nullptr);
+		posix_spawn_file_actions_t fa;
+		posix_spawn_file_actions_init(&fa);
+		posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+		posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+		if (posix_spawn(&pid_, argv[0], &fa, nullptr, argv.data(), environ) != 0)
+			pid_ = -1;
+		posix_spawn_file_actions_destroy(&fa);
+	}
+	~Process()
+	{
+		if (pid_ > 0 && !exited_) {
+			kill(pid_, SIGKILL);
+			waitpid(pid_, nullptr, 0);
+		}
+	}
+	/* The exit code, or -1 when it did not exit within the time (it is then killed). */
+	int wait(std::chrono::seconds limit)
+	{
+		const auto end = std::chrono::steady_clock::now() + limit;
+		while (std::chrono::steady_clock::now() < end) {
+			int status = 0;
+			if (waitpid(pid_, &status, WNOHANG) == pid_) {
+				exited_ = true;
+				return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+			}
+			std::this_thread::sleep_for(std::chrono::milliseconds(20));
+		}
+		return -1;
+	}
+	void signal(int sig) { kill(pid_, sig); }
+
+private:
+	pid_t pid_ = -1;
+	bool exited_ = false;
+};
+
+int freePort()
+{
+	static int next = 46000 + getpid() % 1000;
+	return next++;
+}
+
+/* I420 frames of a YUV4MPEG2 file. */
+struct Y4m {
+	int width = 0, height = 0;
+	std::vector<std::vector<uint8_t>> frames;
+};
+
+Y4m readY4m(const fs::path &p)
+{
+	Y4m y;
+	std::ifstream in(p, std::ios::binary);
+	std::string header;
+	std::getline(in, header);
+	std::sscanf(header.c_str(), "YUV4MPEG2 W%d H%d", &y.width, &y.height);
+	const std::size_t size = static_cast<std::size_t>(y.width) * y.height * 3 / 2;
+	std::string tag;
+	while (std::getline(in, tag) && tag.rfind("FRAME", 0) == 0) {
+		std::vector<uint8_t> f(size);
+		if (!in.read(reinterpret_cast<char *>(f.data()), static_cast<std::streamsize>(size)))
+			break;
+		y.frames.push_back(std::move(f));
+	}
+	return y;
+}
+
+double psnr(const std::vector<uint8_t> &a, const std::vector<uint8_t> &b)
+{
+	double se = 0;
+	for (std::size_t i = 0; i < a.size(); ++i)
+		se += (a[i] - b[i]) * (a[i] - b[i]);
+	const double mse = se / static_cast<double>(a.size());
+	return mse == 0 ? 100.0 : 10 * std::log10(255.0 * 255.0 / mse);
+}
+
+double meanPsnr(const Y4m &a, const Y4m &b)
+{
+	double sum = 0;
+	const std::size_t n = std::min(a.frames.size(), b.frames.size());
+	for (std::size_t i = 0; i < n; ++i)
+		sum += psnr(a.frames[i], b.frames[i]);
+	return n ? sum / static_cast<double>(n) : 0;
+}
+
+/* The clip every run uses: a shared one, else the generated astronaut clip. */
+fs::path clip()
+{
+	static const fs::path c = [] {
+		const fs::path shared = kShared / "clips/talk_d3.mp4";
+		if (fs::exists(shared))
+			return shared;
+		const fs::path demo = scratch() / "astronaut.mp4";
+		const std::string cmd = (kBin / "facewire-make-demo").string() + " --frames " + std::to_string(kFrames) +
+					" --out " + demo.string() + " >/dev/null 2>&1";
+		return std::system(cmd.c_str()) == 0 ? demo : fs::path();
+	}();
+	return c;
+}
+
+/* The offline reconstruction of the same frames: what a lossless link must give. */
+const Y4m &offline()
+{
+	static const Y4m y = [] {
+		const fs::path out = scratch() / "offline.y4m";
+		const std::string cmd = (kBin / "facewire-eval").string() + " -q --input " + clip().string() +
+					" --frames " + std::to_string(kFrames) + " --y4m " + out.string() +
+					" --json " + (scratch() / "offline.json").string() + " 2>/dev/null";
+		EXPECT_EQ(std::system(cmd.c_str()), 0);
+		return readY4m(out);
+	}();
+	return y;
+}
+
+struct PairRun {
+	int senderCode = -1, receiverCode = -1;
+	Y4m out;
+	json rxStats;
+};
+
+/* A receiver on `listen`, a sender to `dest` (maybe through a relay), both to completion. */
+PairRun runPair(const std::string &name, const std::string &listen, const std::string &dest,
+	    std::vector<std::string> rxExtra = {}, std::vector<std::string> txExtra = {})
+{
+	PairRun r;
+	const fs::path y4m = scratch() / (name + ".y4m"), stats = scratch() / (name + "-rx.json");
+	std::vector<std::string> rxArgs = { "--listen", listen, "--sink", "y4m:" + y4m.string(), "--exit-after-bye",
+					    "--stats-json", stats.string(), "--stats-interval", "0" };
+	rxArgs.insert(rxArgs.end(), rxExtra.begin(), rxExtra.end());
+	Process rx("facewire-receiver", rxArgs, (scratch() / (name + "-rx.log")).string());
+	std::this_thread::sleep_for(std::chrono::milliseconds(300));
+	std::vector<std::string> txArgs = { "--input", clip().string(), "--frames", std::to_string(kFrames), "--dest", dest };
+	txArgs.insert(txArgs.end(), txExtra.begin(), txExtra.end());
+	Process tx("facewire-sender", txArgs, (scratch() / (name + "-tx.log")).string());
+	r.senderCode = tx.wait(std::chrono::seconds(30));
+	r.receiverCode = rx.wait(std::chrono::seconds(10));
+	r.out = readY4m(y4m);
+	if (fs::exists(stats)) {
+		std::ifstream in(stats);
+		r.rxStats = json::parse(in, nullptr, false);
+	}
+	return r;
+}
+
+#define REQUIRE_CLIP() \
+	if (clip().empty()) \
+		GTEST_SKIP() << "no clip: neither ../shared nor facewire-make-demo"
+
+} /* namespace */
+
+TEST(Daemons, UdpLosslessEqualsTheOfflineReconstruction)
+{
+	REQUIRE_CLIP();
+	const int port = freePort();
+	const PairRun r = runPair("udp", "udp://127.0.0.1:" + std::to_string(port), "udp://127.0.0.1:" + std::to_string(port));
+	ASSERT_EQ(r.senderCode, 0);
+	ASSERT_EQ(r.receiverCode, 0);
+	ASSERT_EQ(r.out.frames.size(), offline().frames.size());
+	EXPECT_GT(meanPsnr(r.out, offline()), 50.0);
+	EXPECT_EQ(r.rxStats["keyframes"]["lost"].get<int>(), 0);
+	EXPECT_EQ(r.rxStats["frames"]["without_texture"].get<int>(), 0);
+}
+
+TEST(Daemons, TcpLosslessEqualsTheOfflineReconstruction)
+{
+	REQUIRE_CLIP();
+	const int port = freePort();
+	const PairRun r = runPair("tcp", "tcp://127.0.0.1:" + std::to_string(port), "tcp://127.0.0.1:" + std::to_string(port));
+	ASSERT_EQ(r.senderCode, 0);
+	ASSERT_EQ(r.receiverCode, 0);
+	ASSERT_EQ(r.out.frames.size(), offline().frames.size());
+	EXPECT_GT(meanPsnr(r.out, offline()), 50.0);
+}
+
+TEST(Daemons, MulticastWithoutReturnPath)
+{
+	REQUIRE_CLIP();
+	const std::string group = "udp://239.255.42.7:" + std::to_string(freePort());
+	const PairRun r = runPair("mcast", group, group, { "--no-return-path" });
+	ASSERT_EQ(r.senderCode, 0);
+	if (r.receiverCode != 0 || r.out.frames.empty())
+		GTEST_SKIP() << "multicast not usable here (receiver exit " << r.receiverCode << ")";
+	EXPECT_EQ(r.out.frames.size(), offline().frames.size());
+	EXPECT_GT(meanPsnr(r.out, offline()), 50.0);
+}
+
+TEST(Daemons, TenPercentLossThroughTheRelayLosesNoFrame)
+{
+	REQUIRE_CLIP();
+	const int rxPort = freePort(), relayPort = freePort();
+	Process relay("facewire-impair",
+		      { "--listen", "udp://127.0.0.1:" + std::to_string(relayPort), "--forward",
+			"udp://127.0.0.1:" + std::to_string(rxPort), "--loss", "0.1", "--reorder", "0.05", "--duplicate",
+			"0.02", "--delay-ms", "5", "--jitter-ms", "5", "--seed", "7" },
+		      (scratch() / "relay.log").string());
+	std::this_thread::sleep_for(std::chrono::milliseconds(200));
+	/* Lost texture fragments are repaired by NACK: give the repairs time before BYE. */
+	const PairRun r = runPair("lossy", "udp://127.0.0.1:" + std::to_string(rxPort),
+			      "udp://127.0.0.1:" + std::to_string(relayPort), {}, { "--linger", "4" });
+	relay.signal(SIGTERM);
+	relay.wait(std::chrono::seconds(5));
+	ASSERT_EQ(r.senderCode, 0);
+	ASSERT_EQ(r.receiverCode, 0) << "receiver did not finish (BYE lost three times?)";
+	ASSERT_EQ(r.out.frames.size(), offline().frames.size());
+	EXPECT_EQ(r.rxStats["frames"]["without_texture"].get<int>(), 0);
+	/* Redundancy carries lost keyframes: the output stays close to the lossless one. */
+	EXPECT_GT(meanPsnr(r.out, offline()), 35.0);
+}
+
+TEST(Daemons, GarbageAtTheReceiverPortIsCountedNotFatal)
+{
+	REQUIRE_CLIP();
+	const int port = freePort();
+	std::thread spam([port] {
+		const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+		sockaddr_in a{};
+		a.sin_family = AF_INET;
+		a.sin_port = htons(static_cast<uint16_t>(port));
+		a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+		std::mt19937 rng(5);
+		std::this_thread::sleep_for(std::chrono::milliseconds(500));
+		for (int i = 0; i < 300; ++i) {
+			std::vector<uint8_t> junk(1 + rng() % 1400);
+			for (auto &b : junk)
+				b = static_cast<uint8_t>(rng());
+			if (i % 3 == 0 && junk.size() > 2) {
+				junk[0] = 0xfc; /* a plausible magic, to get past the first check */
+				junk[1] = 0x13;
+			}
+			sendto(fd, junk.data(), junk.size(), 0, reinterpret_cast<sockaddr *>(&a), sizeof(a));
+			std::this_thread::sleep_for(std::chrono::milliseconds(5));
+		}
+		close(fd);
+	});
+	const PairRun r = runPair("garbage", "udp://127.0.0.1:" + std::to_string(port), "udp://127.0.0.1:" + std::to_string(port));
+	spam.join();
+	ASSERT_EQ(r.receiverCode, 0);
+	ASSERT_EQ(r.out.frames.size(), offline().frames.size());
+	EXPECT_GT(meanPsnr(r.out, offline()), 50.0);
+	EXPECT_GT(r.rxStats["malformed"].get<int>(), 100);
+}
+
+TEST(Daemons, EncryptedModeWorksAndAWrongKeyGetsNothing)
+{
+	REQUIRE_CLIP();
+	const fs::path key = scratch() / "key", wrong = scratch() / "wrong";
+	std::ofstream(key) << std::string(64, 'a') << "\n";
+	std::ofstream(wrong) << std::string(64, 'b') << "\n";
+	chmod(key.c_str(), 0600);
+	chmod(wrong.c_str(), 0600);
+	const int port = freePort();
+	const std::string addr = "udp://127.0.0.1:" + std::to_string(port);
+	const PairRun r = runPair("secure", addr, addr, { "--key-file", key.string() }, { "--key-file", key.string() });
+	ASSERT_EQ(r.senderCode, 0);
+	ASSERT_EQ(r.receiverCode, 0);
+	ASSERT_EQ(r.out.frames.size(), offline().frames.size());
+	EXPECT_GT(meanPsnr(r.out, offline()), 50.0);
+
+	const int port2 = freePort();
+	const std::string addr2 = "udp://127.0.0.1:" + std::to_string(port2);
+	const PairRun w = runPair("wrongkey", addr2, addr2, { "--key-file", wrong.string() }, { "--key-file", key.string() });
+	EXPECT_EQ(w.senderCode, 0);
+	EXPECT_EQ(w.receiverCode, -1); /* no session ever started: no BYE either */
+	EXPECT_TRUE(w.out.frames.empty());
+}
+
+TEST(Daemons, BadArgumentsAreClearErrors)
+{
+	auto code = [](const std::string &tool, std::vector<std::string> args) {
+		Process p(tool, std::move(args), (scratch() / "bad.log").string());
+		return p.wait(std::chrono::seconds(20));
+	};
+	EXPECT_EQ(code("facewire-sender", { "--input", "x" }), 2);
+	EXPECT_EQ(code("facewire-receiver", { "--listen", "udp://127.0.0.1:1", "--bogus" }), 2);
+	EXPECT_EQ(code("facewire-sender", { "--input", "/nonexistent.mp4", "--dest", "udp://127.0.0.1:9" }), 3);
+	EXPECT_EQ(code("facewire-receiver", { "--listen", "udp://nohost", }), 4);
+	EXPECT_EQ(code("facewire-receiver", { "--listen", "udp://127.0.0.1:9", "--sink", "bogus:x" }), 3);
+	const fs::path open = scratch() / "openkey";
+	std::ofstream(open) << std::string(64, 'a') << "\n";
+	chmod(open.c_str(), 0644);
+	EXPECT_EQ(code("facewire-receiver", { "--listen", "udp://127.0.0.1:9", "--key-file", open.string() }), 5);
+	/* Port in use: a second receiver on the same port. */
+	const int port = freePort();
+	Process first("facewire-receiver", { "--listen", "udp://127.0.0.1:" + std::to_string(port) },
+		      (scratch() / "first.log").string());
+	std::this_thread::sleep_for(std::chrono::milliseconds(300));
+	EXPECT_EQ(code("facewire-receiver", { "--listen", "udp://127.0.0.1:" + std::to_string(port) }), 4);
+	first.signal(SIGTERM);
+	EXPECT_EQ(first.wait(std::chrono::seconds(5)), 0);
+}
