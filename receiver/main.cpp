@@ -17,6 +17,8 @@ int main(int argc, char **argv)
 		      "texture and the keyframes, and hands the frames to sinks at the source frame rate. Every "
 		      "option can also be set in the --config file (TOML: key = value, the long option names)." };
 	app.set_config("--config", "", "Read options from this TOML file");
+	/* A misspelt key in a config file is an error, not silently ignored. */
+	app.allow_config_extras(CLI::config_extras_mode::error);
 	app.add_option("--listen,-l", cfg.listen, "udp://host:port, udp://239.x.y.z:port (multicast) or tcp://host:port")->required();
 	app.add_option("--sink,-s", cfg.sinks,
 		       "y4m:PATH, y4m:- (stdout), video:PATH, png:DIR, http://127.0.0.1:PORT, v4l2:/dev/videoN (repeatable)");

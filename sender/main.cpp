@@ -17,6 +17,8 @@ int main(int argc, char **argv)
 		      "sends the base texture and keyframes to a facewire-receiver. Every option can also be "
 		      "set in the --config file (TOML: key = value, the long option names)." };
 	app.set_config("--config", "", "Read options from this TOML file");
+	/* A misspelt key in a config file is an error, not silently ignored. */
+	app.allow_config_extras(CLI::config_extras_mode::error);
 	app.add_option("--input,-i", cfg.input, "Clip, image sequence or image (read at its own frame rate)")->required();
 	app.add_option("--dest,-d", cfg.dest, "udp://host:port, udp://239.x.y.z:port (multicast) or tcp://host:port")->required();
 	app.add_option("--frames,-n", cfg.maxFrames, "Stop after this many frames (0: all)")->check(CLI::NonNegativeNumber);

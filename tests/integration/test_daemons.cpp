@@ -333,6 +333,13 @@ TEST(Daemons, BadArgumentsAreClearErrors)
 	std::ofstream(open) << std::string(64, 'a') << "\n";
 	chmod(open.c_str(), 0644);
 	EXPECT_EQ(code("facewire-receiver", { "--listen", "udp://127.0.0.1:9", "--key-file", open.string() }), 5);
+	/* Config files: a misspelt key and a missing file are usage errors; a good one is taken. */
+	const fs::path badCfg = scratch() / "bad.toml", goodCfg = scratch() / "good.toml";
+	std::ofstream(badCfg) << "listen = \"udp://127.0.0.1:9\"\nsinkk = [\"y4m:-\"]\n";
+	EXPECT_EQ(code("facewire-receiver", { "--config", badCfg.string() }), 2);
+	EXPECT_EQ(code("facewire-receiver", { "--config", (scratch() / "missing.toml").string() }), 2);
+	std::ofstream(goodCfg) << "listen = \"udp://nohost:9\"\n";
+	EXPECT_EQ(code("facewire-receiver", { "--config", goodCfg.string() }), 4); /* parsed, then the address fails */
 	/* Port in use: a second receiver on the same port. */
 	const int port = freePort();
 	Process first("facewire-receiver", { "--listen", "udp://127.0.0.1:" + std::to_string(port) },
