@@ -11,9 +11,9 @@ namespace {
 
 constexpr SessionTime kRateWindow = std::chrono::seconds(1);
 /*
- * Texture fragments leave room for this many keyframe datagrams in the window:
- * keyframes leaving the window make room for the next ones at the same rate,
- * so one covers the jitter of that exchange.
+ * Texture fragments leave room for this many keyframe datagrams beyond the
+ * priority traffic of the last second: it covers a keyframe larger than the
+ * ones that leave the window (intra ones, noisier records).
  */
 constexpr std::size_t kKeyframeHeadroom = 1;
 /* Assumed size of one record until full-sized keyframe datagrams were sent (an intra one is ~150). */
@@ -61,6 +61,8 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 	peers_.clear();
 	window_.clear();
 	windowSum_ = 0;
+	priorityWindowSum_ = 0;
+	started_ = now;
 	sequence_ = 0;
 	running_ = true;
 	nextSession_ = now;
@@ -104,8 +106,10 @@ void SenderSession::refill(SessionTime now)
 
 std::size_t SenderSession::windowBytes(SessionTime now)
 {
-	while (!window_.empty() && window_.front().first + kRateWindow <= now) {
-		windowSum_ -= window_.front().second;
+	while (!window_.empty() && window_.front().sent + kRateWindow <= now) {
+		windowSum_ -= window_.front().size;
+		if (window_.front().priority)
+			priorityWindowSum_ -= window_.front().size;
 		window_.pop_front();
 	}
 	return windowSum_;
@@ -119,7 +123,14 @@ bool SenderSession::priorityFits(std::size_t size, SessionTime now)
 	return double(windowBytes(now) + size) <= bytesPerSecond();
 }
 
-/* Texture: tokens in the bucket, and room left in the window for the next keyframes. */
+/*
+ * Texture: tokens in the bucket, and room left for the next second's keyframes.
+ * A fragment sent now stays in the window for a whole second, and every
+ * keyframe pushed in that second must still fit beside it. The priority bytes
+ * of the last second are the estimate of the next one's, so texture in the
+ * window, plus that, plus the headroom must stay within the budget: texture
+ * only ever gets what keyframes and control messages leave.
+ */
 bool SenderSession::textureFits(std::size_t size, SessionTime now)
 {
 	if (!limited())
@@ -127,18 +138,29 @@ bool SenderSession::textureFits(std::size_t size, SessionTime now)
 	refill(now);
 	const std::size_t assumed = kOverhead + kKeyframeBodyFixedSize + config_.redundancy * kAssumedRecordSize;
 	const std::size_t keyframe = std::max(lastKeyframeSize_, assumed) + config_.ipHeaderSize;
-	return tokens_ >= double(size) &&
-	       double(windowBytes(now) + size + kKeyframeHeadroom * keyframe) <= bytesPerSecond();
+	const std::size_t total = windowBytes(now);
+	const double texture = double(total - priorityWindowSum_);
+	/*
+	 * In the first second the window holds only part of a second of
+	 * keyframes: scale it up, or texture fills the young window and the
+	 * keyframes of the rest of that second find it full.
+	 */
+	const double seen = std::chrono::duration<double>(std::min(kRateWindow, now - started_)).count();
+	const double reserve = double(priorityWindowSum_) / std::max(seen, 0.05) + double(kKeyframeHeadroom * keyframe);
+	return tokens_ >= double(size) && double(total + size) <= bytesPerSecond() &&
+	       texture + double(size) + reserve <= bytesPerSecond();
 }
 
-void SenderSession::charge(std::size_t size, SessionTime now)
+void SenderSession::charge(std::size_t size, bool priority, SessionTime now)
 {
 	if (!limited())
 		return;
 	refill(now);
 	tokens_ -= double(size);
-	window_.emplace_back(now, size);
+	window_.push_back({ now, size, priority });
 	windowSum_ += size;
+	if (priority)
+		priorityWindowSum_ += size;
 }
 
 /* ---- output ------------------------------------------------------------- */
@@ -155,7 +177,7 @@ void SenderSession::emit(std::vector<Outgoing> &out, Outgoing o, SessionTime now
 {
 	sequence_++;
 	lastSent_ = now;
-	charge(o.bytes.size() + config_.ipHeaderSize, now);
+	charge(o.bytes.size() + config_.ipHeaderSize, o.type != MessageType::BaseTexture, now);
 	stats_.sent.add(o.type, o.bytes.size(), config_.ipHeaderSize);
 	out.push_back(std::move(o));
 }
@@ -279,7 +301,7 @@ SessionTime SenderSession::nextWakeup() const
 		/* Blocked by the rate: when tokens have come back or the window moved on. */
 		SessionTime when = refilled_ + std::chrono::milliseconds(5);
 		if (!window_.empty())
-			when = std::min(when, window_.front().first + kRateWindow);
+			when = std::min(when, window_.front().sent + kRateWindow);
 		if (!limited())
 			when = refilled_;
 		t = std::min(t, when);

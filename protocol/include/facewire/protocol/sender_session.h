@@ -125,7 +125,7 @@ private:
 	std::size_t windowBytes(SessionTime now);
 	bool priorityFits(std::size_t size, SessionTime now);
 	bool textureFits(std::size_t size, SessionTime now);
-	void charge(std::size_t size, SessionTime now);
+	void charge(std::size_t size, bool priority, SessionTime now);
 
 	std::optional<Outgoing> encode(const Message &message, std::optional<PeerId> to);
 	void emit(std::vector<Outgoing> &out, Outgoing o, SessionTime now);
@@ -158,8 +158,15 @@ private:
 	/* Pacing: a token bucket for smoothness, a one-second window for the hard limit. */
 	double tokens_ = 0;
 	SessionTime refilled_{ 0 };
-	std::deque<std::pair<SessionTime, std::size_t>> window_;
+	struct WindowEntry {
+		SessionTime sent;
+		std::size_t size;
+		bool priority;	/* anything but texture: what the texture must leave room for */
+	};
+	std::deque<WindowEntry> window_;
 	std::size_t windowSum_ = 0;
+	std::size_t priorityWindowSum_ = 0;
+	SessionTime started_{ 0 };
 	std::size_t lastKeyframeSize_ = 0;	/* the largest keyframe datagram so far (intra ones) */
 
 	std::map<PeerId, Peer> peers_;
