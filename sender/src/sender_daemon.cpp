@@ -252,19 +252,7 @@ void SenderDaemon::onFrameTick()
 		/* The first face frame is the base texture (and the first keyframe). */
 		std::vector<uint8_t> jpeg;
 		cv::imencode(".jpg", frame.bgr, jpeg, { cv::IMWRITE_JPEG_QUALITY, config_.stream.textureQuality });
-		proto::SessionParams params;
-		params.width = static_cast<uint16_t>(frame.bgr.cols);
-		params.height = static_cast<uint16_t>(frame.bgr.rows);
-		const double fps = source_->fps();
-		params.frameRateDen = std::abs(fps - std::round(fps)) < 1e-6 ? 1 : 1001;
-		params.frameRateNum = static_cast<uint32_t>(std::lround(fps * params.frameRateDen));
-		params.quantStep = static_cast<uint16_t>(std::lround(config_.stream.quantStep * 1024.0f));
-		params.lookahead = static_cast<uint8_t>(config_.stream.selector.lookahead);
-		params.thresholdMode = config_.stream.selector.mode == common::ThresholdMode::Pixels
-					       ? proto::ThresholdMode::Pixels
-					       : proto::ThresholdMode::RelativeIod;
-		params.threshold = static_cast<uint32_t>(std::lround(config_.stream.selector.threshold * proto::kThresholdUnitsPerUnit));
-		params.baseFrame = static_cast<uint32_t>(f);
+		const proto::SessionParams params = sessionParams(config_.stream, frame.bgr.size(), source_->fps(), f);
 		auto started = session_->start(params, std::move(jpeg), now());
 		if (!started) {
 			FW_LOG(Proto, error, "cannot start the session: {}", proto::toString(started.error()));

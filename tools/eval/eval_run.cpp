@@ -197,13 +197,11 @@ common::Result<ModeResult, std::string> runMode(const ClipData &clip, const Base
 	pipeline.finish(keys);
 
 	/* The wire: every message to bytes and back. */
+	sender::StreamSettings settings = options.stream;
+	settings.selector = selector;
 	WireSetup setup;
-	setup.width = clip.size.width;
-	setup.height = clip.size.height;
-	setup.fps = clip.fps;
-	setup.quantStep = options.stream.quantStep;
-	setup.selector = selector;
-	setup.baseFrame = clip.baseFrame;
+	setup.session = sender::sessionParams(settings, clip.size, clip.fps, clip.baseFrame);
+	setup.quantStep = settings.quantStep;
 	auto wire = transmit(setup, base.bytes, keys);
 	if (!wire)
 		return common::unexpected(wire.error());

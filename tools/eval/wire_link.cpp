@@ -2,8 +2,6 @@
 /* The eval's link: sender-side encoders, real datagram bytes, receiver-side decoders. */
 #include "wire_link.h"
 
-#include <cmath>
-#include <numeric>
 
 #include <fmt/format.h>
 
@@ -15,17 +13,6 @@
 #include "facewire/protocol/texture_reassembler.h"
 
 namespace facewire::tools {
-
-namespace {
-
-/* Frame rate as a fraction: 30000/1001 and 25/1 survive exactly. */
-void frameRate(double fps, uint32_t &num, uint32_t &den)
-{
-	den = std::abs(fps - std::round(fps)) < 1e-6 ? 1 : 1001;
-	num = static_cast<uint32_t>(std::lround(fps * den));
-}
-
-} /* namespace */
 
 common::Result<WireResult, std::string> transmit(const WireSetup &setup, std::span<const uint8_t> texture,
 						 const std::vector<sender::Keyframe> &keyframes)
@@ -41,17 +28,7 @@ common::Result<WireResult, std::string> transmit(const WireSetup &setup, std::sp
 	if (!fragmenter)
 		return common::unexpected(fmt::format("texture: {}", protocol::toString(fragmenter.error())));
 
-	protocol::SessionParams session;
-	session.width = static_cast<uint16_t>(setup.width);
-	session.height = static_cast<uint16_t>(setup.height);
-	frameRate(setup.fps, session.frameRateNum, session.frameRateDen);
-	session.quantStep = static_cast<uint16_t>(std::lround(setup.quantStep * 1024.0f));
-	session.lookahead = static_cast<uint8_t>(setup.selector.lookahead);
-	session.thresholdMode = setup.selector.mode == common::ThresholdMode::Pixels
-					? protocol::ThresholdMode::Pixels
-					: protocol::ThresholdMode::RelativeIod;
-	session.threshold = static_cast<uint32_t>(std::lround(setup.selector.threshold * protocol::kThresholdUnitsPerUnit));
-	session.baseFrame = static_cast<uint32_t>(setup.baseFrame);
+	protocol::SessionParams session = setup.session;
 	fragmenter->describe(session);
 
 	std::vector<std::pair<protocol::MessageType, std::vector<uint8_t>>> wire;

@@ -7,19 +7,16 @@
 #include <string>
 #include <vector>
 
-#include "facewire/common/keyframe_selector.h"
+#include "facewire/protocol/messages.h"
 #include "facewire/common/result.h"
 #include "facewire/sender/keyframe_pipeline.h"
 
 namespace facewire::tools {
 
 struct WireSetup {
-	int width = 0;
-	int height = 0;
-	double fps = 30.0;
-	float quantStep = 0.5f;
-	common::SelectorConfig selector;
-	int64_t baseFrame = 0;
+	/* What SESSION announces (sender::sessionParams), and the step coordinates are quantised with. */
+	protocol::SessionParams session;
+	float quantStep = 1.0f;
 };
 
 /* Bytes per message type: UDP payloads, without the 28 bytes of UDP/IPv4 header. */

@@ -2,10 +2,14 @@
 /* What a sender stream is made with: one set of defaults for the daemon and the eval tool. */
 #pragma once
 
+#include <cstdint>
 #include <string>
+
+#include <opencv2/core/types.hpp>
 
 #include "facewire/common/keyframe_selector.h"
 #include "facewire/common/landmark_filter.h"
+#include "facewire/protocol/messages.h"
 
 namespace facewire::sender {
 
@@ -28,5 +32,8 @@ struct StreamSettings {
 	std::string modelPath = "/usr/share/dlib/shape_predictor_68_face_landmarks.dat";
 	double detectScale = 0.5;
 };
+
+/* The SESSION a stream of these settings announces (texture fields left to the fragmenter). */
+protocol::SessionParams sessionParams(const StreamSettings &settings, cv::Size size, double fps, int64_t baseFrame);
 
 } /* namespace facewire::sender */
