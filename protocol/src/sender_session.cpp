@@ -2,6 +2,8 @@
 /* Sender session: SESSION repeats, redundant keyframes, paced texture, guarded repairs. */
 #include "facewire/protocol/sender_session.h"
 
+#include "facewire/protocol/keyframe_coding.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -82,6 +84,8 @@ Result<std::size_t, EncodeError> SenderSession::pushKeyframe(const KeyframeRecor
 	if (!m)
 		return unexpected(m.error());
 	lastFrame_ = record.frame;
+	if (record.frame == params_.baseFrame)
+		baseKeyframe_ = KeyframeMessage{ params_.pointCount, { codeIntra(record) } };
 	keyframes_.push_back({ std::move(*m), now });
 	/* The newest datagram repeats redundancy - 1 of the dropped ones. */
 	while (keyframes_.size() > std::max<std::size_t>(config_.keyframeQueue, 1)) {
@@ -224,6 +228,10 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		p.wantSession = false;
 		p.lastSessionReply = now;
 		emit(out, std::move(*o), now);
+		/* A receiver that asks for SESSION joined late: it needs the base frame's points too. */
+		if (baseKeyframe_)
+			if (auto k = encode(Message{ *baseKeyframe_ }, id); k && priorityFits(k->bytes.size() + hdr, now))
+				emit(out, std::move(*k), now);
 	}
 
 	/* Repairs before the stream pass: somebody is waiting for them. */
@@ -245,8 +253,17 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 			break;
 	}
 
-	if (!passIndex_ && now >= nextPass_)
+	if (!passIndex_ && now >= nextPass_) {
 		passIndex_ = 0;
+		/*
+		 * A texture is useless without the feature vector it was taken at:
+		 * each repeated pass carries the base frame's keyframe again (intra),
+		 * for receivers that joined after it went by.
+		 */
+		if (baseKeyframe_ && stats_.texturePasses > 0)
+			if (auto k = encode(Message{ *baseKeyframe_ }, std::nullopt); k && priorityFits(k->bytes.size() + hdr, now))
+				emit(out, std::move(*k), now);
+	}
 	while (!blocked && passIndex_) {
 		auto o = encode(Message{ texture_->fragment(*passIndex_) }, std::nullopt);
 		if (!o || !textureFits(o->bytes.size() + hdr, now))

@@ -81,6 +81,7 @@ private:
 	Playout playout_;
 	std::vector<uint8_t> texture_;
 	std::unique_ptr<Reconstructor> recon_;
+	std::optional<common::FeatureVector> baseFv_;
 	cv::Mat frame_;
 	std::optional<int64_t> byeFrame_;
 
@@ -191,6 +192,7 @@ void ReceiverDaemon::handle(const proto::ReceiverEvent &event)
 		track_ = FeatureTrack();
 		texture_.clear();
 		recon_.reset();
+		baseFv_.reset();
 		byeFrame_.reset();
 		const cv::Size size(params_.width, params_.height);
 		frame_ = cv::Mat(size, CV_8UC3, cv::Scalar(128, 128, 128));
@@ -214,6 +216,9 @@ void ReceiverDaemon::handle(const proto::ReceiverEvent &event)
 			common::FeatureVector fv;
 			if (!common::dequantise(r.coords, quantStep_, fv))
 				continue;
+			/* The base frame's points map the texture, whenever they arrive (a late joiner gets them again). */
+			if (r.frame == params_.baseFrame)
+				baseFv_ = fv;
 			/* Frames already played out cannot change; a late keyframe for them is only counted. */
 			if (playout_.nextFrame() >= 0 && static_cast<int64_t>(r.frame) < playout_.nextFrame())
 				continue;
@@ -238,9 +243,9 @@ void ReceiverDaemon::maybeCreateReconstructor()
 {
 	if (recon_ || texture_.empty() || !haveSession_)
 		return;
-	common::FeatureVector baseFv;
-	if (track_.featuresAt(params_.baseFrame, baseFv) != TrackStatus::Keyframe)
+	if (!baseFv_)
 		return;
+	const common::FeatureVector baseFv = *baseFv_;
 	cv::Mat base = cv::imdecode(texture_, cv::IMREAD_COLOR);
 	if (base.empty() || base.cols != params_.width || base.rows != params_.height) {
 		FW_LOG(Proto, warn, "base texture does not decode to {}x{}", params_.width, params_.height);
@@ -275,8 +280,9 @@ void ReceiverDaemon::render(int64_t frame)
 		/* No texture yet: the frame is still shown (grey, or the last one) and counted. */
 		++framesNoTexture_;
 	}
+	/* Sinks see one increasing count across sessions: a new sender starts at frame 0 again. */
 	for (auto &sink : sinks_)
-		if (!sink->write(frame_, frame))
+		if (!sink->write(frame_, static_cast<int64_t>(framesRendered_)))
 			++sinkErrors_;
 	++framesRendered_;
 	session_->setRenderedFrame(static_cast<uint32_t>(frame));

@@ -9,5 +9,6 @@ if(sources)
     FACEWIRE_SHARED_DIR="${FACEWIRE_SHARED_DIR}"
     FACEWIRE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     FACEWIRE_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
-  gtest_discover_tests(facewire_integration DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration)
+  # Real-time processes on loopback: run alone, so that parallel unit tests do not starve them.
+  gtest_discover_tests(facewire_integration DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration RUN_SERIAL TRUE)
 endif()

@@ -349,3 +349,60 @@ TEST(Daemons, BadArgumentsAreClearErrors)
 	first.signal(SIGTERM);
 	EXPECT_EQ(first.wait(std::chrono::seconds(5)), 0);
 }
+
+TEST(Daemons, ThirtyPercentLossKeepsTheReceiverRendering)
+{
+	REQUIRE_CLIP();
+	const int rxPort = freePort(), relayPort = freePort();
+	Process relay("facewire-impair",
+		      { "--listen", "udp://127.0.0.1:" + std::to_string(relayPort), "--forward",
+			"udp://127.0.0.1:" + std::to_string(rxPort), "--loss", "0.3", "--seed", "11" },
+		      (scratch() / "relay30.log").string());
+	std::this_thread::sleep_for(std::chrono::milliseconds(200));
+	const PairRun r = runPair("loss30", "udp://127.0.0.1:" + std::to_string(rxPort),
+				  "udp://127.0.0.1:" + std::to_string(relayPort), {}, { "--linger", "4" });
+	relay.signal(SIGTERM);
+	relay.wait(std::chrono::seconds(5));
+	ASSERT_EQ(r.senderCode, 0);
+	/* It either saw a BYE and exited 0, or was still running (all three BYEs lost): never a crash. */
+	EXPECT_TRUE(r.receiverCode == 0 || r.receiverCode == -1) << r.receiverCode;
+	EXPECT_GT(r.out.frames.size(), offline().frames.size() / 2);
+	EXPECT_LE(r.out.frames.size(), offline().frames.size());
+}
+
+TEST(Daemons, ReceiverAndSenderRestartsRecover)
+{
+	REQUIRE_CLIP();
+	const int port = freePort();
+	const std::string addr = "udp://127.0.0.1:" + std::to_string(port);
+	const fs::path first = scratch() / "restart-a.y4m", second = scratch() / "restart-b.y4m";
+	/* A sender with a long input; the first receiver goes away after 1.5 s, a new one takes over. */
+	Process tx("facewire-sender", { "--input", clip().string(), "--frames", "240", "--dest", addr },
+		   (scratch() / "restart-tx.log").string());
+	{
+		Process rxA("facewire-receiver", { "--listen", addr, "--sink", "y4m:" + first.string(), "--stats-interval", "0" },
+			    (scratch() / "restart-a.log").string());
+		std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+		rxA.signal(SIGTERM);
+		EXPECT_EQ(rxA.wait(std::chrono::seconds(5)), 0);
+	}
+	Process rxB("facewire-receiver", { "--listen", addr, "--sink", "y4m:" + second.string(), "--exit-after-bye",
+					  "--stats-interval", "0" },
+		    (scratch() / "restart-b.log").string());
+	/* The sender restarts too, mid-stream (a crash: no BYE), with a new session id. */
+	std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+	tx.signal(SIGKILL);
+	tx.wait(std::chrono::seconds(5));
+	const auto beforeSecondSender = readY4m(second).frames.size();
+	Process tx2("facewire-sender", { "--input", clip().string(), "--frames", "60", "--dest", addr },
+		    (scratch() / "restart-tx2.log").string());
+	EXPECT_EQ(tx2.wait(std::chrono::seconds(30)), 0);
+	EXPECT_EQ(rxB.wait(std::chrono::seconds(10)), 0);
+	const Y4m a = readY4m(first), b = readY4m(second);
+	EXPECT_GT(a.frames.size(), 20u);
+	/* The new receiver was rendering soon after its start: of the ~2.5 s (75 frames) it had with
+	   the first sender, it loses ~1.5 s to the texture (NACKed after a stall) and the playout delay. */
+	EXPECT_GT(beforeSecondSender, 15u);
+	/* And after the sender's restart it followed the new session to its BYE. */
+	EXPECT_GE(b.frames.size(), beforeSecondSender + 45);
+}

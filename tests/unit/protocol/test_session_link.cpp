@@ -127,7 +127,11 @@ struct Link {
 				texture = t->bytes;
 			} else if (auto *k = std::get_if<KeyframesReceived>(&e)) {
 				for (auto &r : k->records) {
-					EXPECT_EQ(records.count(r.frame), 0u) << "frame delivered twice: " << r.frame;
+					/* Only the base frame's record comes again (with texture passes), unchanged. */
+					if (records.count(r.frame)) {
+						EXPECT_TRUE(r.frame == sender.params().baseFrame && records[r.frame] == r)
+							<< "frame delivered twice: " << r.frame;
+					}
 					records[r.frame] = r;
 				}
 			} else {
