@@ -15,7 +15,18 @@ struct Frame {
 	double timestampSec = 0; /* from the start of the source */
 };
 
-enum class ReadStatus { Ok, End, Error };
+enum class ReadStatus {
+	Ok,
+	End,
+	Error,
+	/*
+	 * No frame now, the source is recovering (a camera unplugged and not yet
+	 * back, or no frame within the source's wait): call read() again. Not
+	 * sticky, and `out` is left untouched; lastError() says what it waits for.
+	 * Only live sources return it; each such read() blocks for a bounded time.
+	 */
+	Waiting,
+};
 
 /*
  * A source of frames, read one at a time from one thread. read() never
