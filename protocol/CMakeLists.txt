@@ -8,6 +8,10 @@ target_include_directories(facewire_protocol PUBLIC ${CMAKE_SOURCE_DIR}/common/i
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 target_link_libraries(facewire_protocol PUBLIC PkgConfig::SODIUM)
+# JSON for the traffic reports both daemons write; fmt for their text form.
+find_package(nlohmann_json 3 REQUIRED)
+find_package(fmt REQUIRED)
+target_link_libraries(facewire_protocol PUBLIC nlohmann_json::nlohmann_json fmt::fmt)
 
 # Transports: thin socket adapters over standalone Asio, apart from the I/O-free
 # core above so the wire format stays testable (and fuzzable) without sockets.

@@ -371,8 +371,9 @@ Result<Message, DecodeError> decodeNack(ByteReader &r)
 bool heartbeatValid(const Heartbeat &h)
 {
 	if (h.role == PeerRole::Sender)
-		return h.state == 0 && h.fragmentsHeld == 0 && h.echoSequence == 0 && h.lost == 0;
-	return h.role == PeerRole::Receiver && (h.state & ~kStateKnown) == 0;
+		return h.state == 0 && h.fragmentsHeld == 0 && h.echoSequence == 0 && h.lost == 0 &&
+		       (h.clockTime != 0 || h.clockFrame == 0);
+	return h.role == PeerRole::Receiver && (h.state & ~kStateKnown) == 0 && h.clockFrame == 0 && h.clockTime == 0;
 }
 
 void encodeHeartbeat(ByteWriter &w, const Heartbeat &h)
@@ -384,6 +385,8 @@ void encodeHeartbeat(ByteWriter &w, const Heartbeat &h)
 	w.u32(h.echoSequence);
 	w.u32(h.datagrams);
 	w.u32(h.lost);
+	w.u32(h.clockFrame);
+	w.u64(h.clockTime);
 }
 
 Result<Message, DecodeError> decodeHeartbeat(ByteReader &r)
@@ -391,7 +394,8 @@ Result<Message, DecodeError> decodeHeartbeat(ByteReader &r)
 	Heartbeat h;
 	uint8_t role;
 	if (!r.u8(role) || !r.u8(h.state) || !r.u16(h.fragmentsHeld) || !r.u32(h.lastFrame) ||
-	    !r.u32(h.echoSequence) || !r.u32(h.datagrams) || !r.u32(h.lost))
+	    !r.u32(h.echoSequence) || !r.u32(h.datagrams) || !r.u32(h.lost) || !r.u32(h.clockFrame) ||
+	    !r.u64(h.clockTime))
 		return unexpected(DecodeError::Truncated);
 	h.role = static_cast<PeerRole>(role);
 	if (!heartbeatValid(h))

@@ -2,13 +2,20 @@
 /* Sender-side keyframe state. */
 #include "facewire/protocol/keyframe_encoder.h"
 
+#include <algorithm>
+
 #include "facewire/protocol/keyframe_coding.h"
 
 namespace facewire::protocol {
 
 KeyframeEncoder::KeyframeEncoder(const KeyframeEncoderConfig &config)
-	: config_(config)
+	: config_(config), active_(config.redundancy)
 {
+}
+
+void KeyframeEncoder::setRedundancy(unsigned records)
+{
+	active_ = std::clamp(records, 1u, std::max(1u, config_.redundancy));
 }
 
 void KeyframeEncoder::reset()
@@ -46,7 +53,7 @@ Result<KeyframeMessage, EncodeError> KeyframeEncoder::encode(const KeyframeRecor
 
 	KeyframeMessage m;
 	m.pointCount = config_.pointCount;
-	m.records.assign(sent_.begin(), sent_.end());
+	m.records.assign(sent_.begin(), sent_.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(active_, sent_.size())));
 	return m;
 }
 

@@ -10,6 +10,8 @@ namespace {
 
 /* Keyframe frames awaiting a verdict; older ones are settled first. */
 constexpr std::size_t kMaxKnownFrames = 256;
+/* Keyframes resolved before the SESSION: a few seconds' worth; older ones are dropped and count as lost. */
+constexpr std::size_t kMaxPendingKeyframes = 64;
 
 int32_t distance(uint32_t from, uint32_t to) { return static_cast<int32_t>(to - from); }
 
@@ -44,6 +46,7 @@ void ReceiverSession::track(uint32_t session, uint32_t sequence, SessionTime now
 	anyFragment_ = false;
 	highestFragment_ = 0;
 	lastFragment_ = now;
+	joinedLate_ = sequence != 0;
 	/* Speak up at once: the sender needs a HEARTBEAT before it repairs anything. */
 	lastHeartbeat_ = SessionTime{ INT64_MIN / 2 };
 }
@@ -217,7 +220,9 @@ void ReceiverSession::release(Datagram &d, SessionTime now, std::vector<Receiver
 		held_.clear();
 		return;
 	}
-	/* A sender's HEARTBEAT: liveness only, already counted. */
+	/* A sender's HEARTBEAT: liveness (already counted), and maybe its capture clock. */
+	if (auto *h = std::get_if<Heartbeat>(&d.message); h && h->clockTime != 0)
+		events.push_back(ClockReport{ h->clockFrame, h->clockTime });
 }
 
 void ReceiverSession::onFragment(const TextureFragment &f, SessionTime now, std::vector<ReceiverEvent> &events)
@@ -282,8 +287,11 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, std::vector<ReceiverE
 				events.push_back(KeyframesReceived{ std::move(*r) });
 			} else {
 				pending_.insert(pending_.end(), r->begin(), r->end());
-				if (pending_.size() > config_.keyframeHistory)
-					pending_.erase(pending_.begin(), pending_.end() - config_.keyframeHistory);
+				if (pending_.size() > kMaxPendingKeyframes) {
+					const auto excess = pending_.size() - kMaxPendingKeyframes;
+					stats_.keyframesLost += excess;
+					pending_.erase(pending_.begin(), pending_.begin() + static_cast<std::ptrdiff_t>(excess));
+				}
 			}
 		}
 	}
@@ -320,11 +328,17 @@ void ReceiverSession::send(ReceiverPoll &out, uint32_t session, const Message &m
 std::optional<Nack> ReceiverSession::dueNack(SessionTime now, bool &exhausted)
 {
 	exhausted = true;
-	if (!anyFragment_ && now - lastFragment_ < config_.textureStall) {
+	/*
+	 * A receiver that saw the stream from its start waits for the pass; one
+	 * that joined late asks at once for everything it lacks (the sender
+	 * leaves out what its running pass is still going to send).
+	 */
+	const bool lateAndEmpty = joinedLate_ && !anyFragment_;
+	if (!anyFragment_ && !lateAndEmpty && now - lastFragment_ < config_.textureStall) {
 		exhausted = false;
 		return std::nullopt;
 	}
-	const bool stalled = now - lastFragment_ >= config_.textureStall;
+	const bool stalled = lateAndEmpty || now - lastFragment_ >= config_.textureStall;
 	const uint32_t limit = stalled ? params_.fragmentCount : highestFragment_;
 	Nack n;
 	n.fragmentCount = params_.fragmentCount;

@@ -23,6 +23,9 @@ constexpr std::size_t kAssumedRecordSize = 100;
 /* Smallest automatic fragment: below this, headers dominate. */
 constexpr uint16_t kMinAutoFragment = 64;
 
+/* Reported loss below which the second redundant record is dropped (a loss every 50 datagrams). */
+constexpr double kLowLoss = 0.02;
+
 } /* namespace */
 
 SenderSession::SenderSession(const SenderConfig &config)
@@ -40,9 +43,13 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 	if (fragmentSize == 0) {
 		fragmentSize = kMaxFragmentPayload;
 		if (limited()) {
-			/* A quarter of a second's budget, so a fragment never holds keyframes back long. */
-			const double quarter = bytesPerSecond() / 4 - double(config_.ipHeaderSize + kOverhead + kFragmentHeaderSize);
-			fragmentSize = static_cast<uint16_t>(std::clamp<double>(quarter, kMinAutoFragment, kMaxFragmentPayload));
+			/*
+			 * An eighth of a second's budget: a fragment never holds keyframes
+			 * back long, and small ones fill the room keyframes leave in the
+			 * one-second window more closely (at 16 kbit/s: 207 bytes).
+			 */
+			const double eighth = bytesPerSecond() / 8 - double(config_.ipHeaderSize + kOverhead + kFragmentHeaderSize);
+			fragmentSize = static_cast<uint16_t>(std::clamp<double>(eighth, kMinAutoFragment, kMaxFragmentPayload));
 		}
 	}
 	auto fragmenter = TextureFragmenter::create(std::move(texture), params.textureCodec, fragmentSize);
@@ -59,6 +66,9 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 	params_ = p;
 	texture_ = std::move(*fragmenter);
 	encoder_.reset();
+	encoder_.setRedundancy(config_.redundancy);
+	stats_.redundancy = config_.redundancy;
+	lowLossSince_ = kNever;
 	keyframes_.clear();
 	peers_.clear();
 	window_.clear();
@@ -140,8 +150,14 @@ bool SenderSession::textureFits(std::size_t size, SessionTime now)
 	if (!limited())
 		return true;
 	refill(now);
-	const std::size_t assumed = kOverhead + kKeyframeBodyFixedSize + config_.redundancy * kAssumedRecordSize;
-	const std::size_t keyframe = std::max(lastKeyframeSize_, assumed) + config_.ipHeaderSize;
+	/*
+	 * Headroom for one keyframe beyond the estimate: a typical one (the
+	 * mean so far), not the largest intra one; a keyframe that finds no
+	 * room waits a few milliseconds in the queue, inside the receiver's
+	 * jitter allowance. Before the first, a guess.
+	 */
+	const double assumed = double(kOverhead + kKeyframeBodyFixedSize + config_.redundancy * kAssumedRecordSize);
+	const double keyframe = (keyframesSized_ ? meanKeyframeSize_ : assumed) + double(config_.ipHeaderSize);
 	const std::size_t total = windowBytes(now);
 	const double texture = double(total - priorityWindowSum_);
 	/*
@@ -150,7 +166,7 @@ bool SenderSession::textureFits(std::size_t size, SessionTime now)
 	 * keyframes of the rest of that second find it full.
 	 */
 	const double seen = std::chrono::duration<double>(std::min(kRateWindow, now - started_)).count();
-	const double reserve = double(priorityWindowSum_) / std::max(seen, 0.05) + double(kKeyframeHeadroom * keyframe);
+	const double reserve = double(priorityWindowSum_) / std::max(seen, 0.05) + double(kKeyframeHeadroom) * keyframe;
 	return tokens_ >= double(size) && double(total + size) <= bytesPerSecond() &&
 	       texture + double(size) + reserve <= bytesPerSecond();
 }
@@ -161,10 +177,12 @@ void SenderSession::charge(std::size_t size, bool priority, SessionTime now)
 		return;
 	refill(now);
 	tokens_ -= double(size);
+	(void)windowBytes(now);
 	window_.push_back({ now, size, priority });
 	windowSum_ += size;
 	if (priority)
 		priorityWindowSum_ += size;
+	stats_.maxWindowBytes = std::max(stats_.maxWindowBytes, windowSum_);
 }
 
 /* ---- output ------------------------------------------------------------- */
@@ -200,7 +218,7 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		if (o && priorityFits(o->bytes.size() + hdr, now)) {
 			emit(out, std::move(*o), now);
 			lastSession_ = now;
-			nextSession_ = now + config_.sessionRepeat;
+			nextSession_ = now + (stats_.handshakenPeers > 0 ? config_.sessionRepeatHandshaken : config_.sessionRepeat);
 		}
 	}
 
@@ -213,6 +231,8 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		if (!priorityFits(o->bytes.size() + hdr, now))
 			break;
 		lastKeyframeSize_ = std::max(lastKeyframeSize_, o->bytes.size());
+		keyframesSized_++;
+		meanKeyframeSize_ += (double(o->bytes.size()) - meanKeyframeSize_) / double(std::min<uint64_t>(keyframesSized_, 64));
 		stats_.maxKeyframeDelay = std::max(stats_.maxKeyframeDelay, now - keyframes_.front().pushed);
 		stats_.keyframesSent++;
 		keyframes_.pop_front();
@@ -232,6 +252,17 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		if (baseKeyframe_)
 			if (auto k = encode(Message{ *baseKeyframe_ }, id); k && priorityFits(k->bytes.size() + hdr, now))
 				emit(out, std::move(*k), now);
+		/* ... and the capture clock, rather than wait up to clockReportInterval for it. */
+		if (clockTime_ != 0) {
+			Heartbeat h;
+			h.role = PeerRole::Sender;
+			h.lastFrame = lastFrame_;
+			h.datagrams = sequence_;
+			h.clockFrame = clockFrame_;
+			h.clockTime = clockTime_;
+			if (auto c = encode(Message{ h }, id); c && priorityFits(c->bytes.size() + hdr, now))
+				emit(out, std::move(*c), now);
+		}
 	}
 
 	/* Repairs before the stream pass: somebody is waiting for them. */
@@ -276,14 +307,25 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		}
 	}
 
-	if (config_.heartbeatInterval.count() > 0 && now - lastSent_ >= config_.heartbeatInterval) {
+	const bool silent = config_.heartbeatInterval.count() > 0 && now - lastSent_ >= config_.heartbeatInterval;
+	const bool clockDue = clockTime_ != 0 && config_.clockReportInterval.count() > 0 &&
+			      (now - lastClockReport_ >= config_.clockReportInterval ||
+			       (clockSlipped_ && now - lastClockReport_ >= config_.clockSlipInterval));
+	if (silent || clockDue) {
 		Heartbeat h;
 		h.role = PeerRole::Sender;
 		h.lastFrame = lastFrame_;
 		h.datagrams = sequence_;
+		h.clockFrame = clockFrame_;
+		h.clockTime = clockTime_;
 		auto o = encode(Message{ h }, std::nullopt);
-		if (o && priorityFits(o->bytes.size() + hdr, now))
+		if (o && priorityFits(o->bytes.size() + hdr, now)) {
 			emit(out, std::move(*o), now);
+			if (clockTime_ != 0) {
+				lastClockReport_ = now;
+				clockSlipped_ = false;
+			}
+		}
 	}
 	return out;
 }
@@ -310,6 +352,8 @@ SessionTime SenderSession::nextWakeup() const
 	SessionTime t = nextSession_;
 	if (config_.heartbeatInterval.count() > 0)
 		t = std::min(t, lastSent_ + config_.heartbeatInterval);
+	if (clockTime_ != 0 && config_.clockReportInterval.count() > 0)
+		t = std::min(t, lastClockReport_ + (clockSlipped_ ? config_.clockSlipInterval : config_.clockReportInterval));
 	t = std::min(t, nextPass_);
 	bool pending = !keyframes_.empty() || passIndex_.has_value();
 	for (const auto &[id, p] : peers_)
@@ -327,6 +371,69 @@ SessionTime SenderSession::nextWakeup() const
 }
 
 /* ---- peers -------------------------------------------------------------- */
+
+void SenderSession::onLossReport(Peer &p, const Heartbeat &h, SessionTime now)
+{
+	/* A restarted receiver counts from 0 again: take its numbers as the new baseline. */
+	if (p.reported && h.datagrams >= p.lastDatagrams) {
+		const uint32_t got = h.datagrams - p.lastDatagrams;
+		/* The lost count can shrink when a late datagram fills a gap. */
+		const uint32_t lost = h.lost > p.lastLost ? h.lost - p.lastLost : 0;
+		if (got + lost > 0) {
+			const double sample = static_cast<double>(lost) / static_cast<double>(got + lost);
+			p.loss = 0.7 * p.loss + 0.3 * sample;
+		}
+	}
+	p.reported = true;
+	p.lastDatagrams = h.datagrams;
+	p.lastLost = h.lost;
+	adaptRedundancy(now);
+}
+
+void SenderSession::adaptRedundancy(SessionTime now)
+{
+	if (!config_.adaptiveRedundancy)
+		return;
+	bool any = false;
+	double worst = 0;
+	for (const auto &[id, peer] : peers_)
+		if (peer.handshaken && peer.reported) {
+			any = true;
+			worst = std::max(worst, peer.loss);
+		}
+	stats_.reportedLoss = worst;
+	const unsigned most = config_.redundancy;
+	/*
+	 * Never below 2: with one record a single loss breaks the predictive
+	 * chain until an intra keyframe comes, a visible hold; two records make
+	 * single losses free for a fraction of the cost of three.
+	 */
+	const unsigned target = !any || worst >= kLowLoss ? most : std::min(2u, most);
+	const unsigned current = encoder_.redundancy();
+	if (target >= current) {
+		lowLossSince_ = kNever;
+		if (target > current) {
+			encoder_.setRedundancy(target);
+			stats_.redundancyChanges++;
+		}
+	} else {
+		if (lowLossSince_ == kNever)
+			lowLossSince_ = now;
+		if (now - lowLossSince_ >= config_.redundancyHold) {
+			encoder_.setRedundancy(target);
+			stats_.redundancyChanges++;
+			lowLossSince_ = kNever;
+		}
+	}
+	stats_.redundancy = encoder_.redundancy();
+}
+
+void SenderSession::setCaptureClock(uint32_t frame, uint64_t wallMicros, bool slipped)
+{
+	clockFrame_ = frame;
+	clockTime_ = wallMicros;
+	clockSlipped_ = clockSlipped_ || slipped;
+}
 
 SenderSession::Peer *SenderSession::peer(PeerId id, SessionTime now)
 {
@@ -355,8 +462,10 @@ SenderSession::Peer *SenderSession::peer(PeerId id, SessionTime now)
 void SenderSession::expirePeers(SessionTime now)
 {
 	std::size_t handshaken = 0;
+	bool forgot = false;
 	for (auto it = peers_.begin(); it != peers_.end();) {
 		if (now - it->second.lastSeen > config_.peerTimeout) {
+			forgot = forgot || it->second.reported;
 			it = peers_.erase(it);
 			continue;
 		}
@@ -365,12 +474,20 @@ void SenderSession::expirePeers(SessionTime now)
 	}
 	stats_.peers = peers_.size();
 	stats_.handshakenPeers = handshaken;
+	/* Nobody reports any more: back to full redundancy. */
+	if (forgot)
+		adaptRedundancy(now);
 }
 
 void SenderSession::queueRepair(Peer &p, uint16_t index, SessionTime now)
 {
 	if (index >= p.repairs.size() || p.queued[index])
 		return;
+	/* A handshaken peer sees the stream: the running pass brings it this fragment anyway. */
+	if (passIndex_ && index >= *passIndex_) {
+		stats_.repairsInPass++;
+		return;
+	}
 	if (now - p.repairsSince >= config_.repairWindow) {
 		std::fill(p.repairs.begin(), p.repairs.end(), 0);
 		p.repairsSince = now;
@@ -418,6 +535,9 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 		const uint32_t behind = sequence_ - h->echoSequence;
 		if (sequence_ != 0 && behind >= 1 && behind <= config_.handshakeEchoWindow)
 			p->handshaken = true;
+		/* Loss reports count only from peers that proved they see the stream. */
+		if (p->handshaken)
+			onLossReport(*p, *h, now);
 		return;
 	}
 

@@ -107,6 +107,28 @@ TEST(KeyframeCodec, SequenceRoundTripsExactly)
 		}
 }
 
+TEST(KeyframeCodec, RedundancyChangesMidStreamStayDecodable)
+{
+	const auto seq = syntheticSequence(30, 1.0, 3, 12);
+	KeyframeEncoder enc({ 70, 0, 3 });
+	KeyframeDecoder dec;
+	for (std::size_t i = 0; i < seq.size(); i++) {
+		const unsigned r = i < 10 ? 3 : i < 20 ? 2 : 5; /* 5 is clamped to the configured 3 */
+		enc.setRedundancy(r);
+		auto m = enc.encode(seq[i]);
+		ASSERT_TRUE(m.ok());
+		EXPECT_EQ(m->records.size(), std::min<std::size_t>(std::min(r, 3u), i + 1));
+		if (i == 15)
+			continue; /* one loss at two records: the next datagram carries it */
+		auto out = dec.decode(overTheWire(*m));
+		ASSERT_TRUE(out.ok()) << i;
+		EXPECT_EQ(out->back(), seq[i]);
+	}
+	EXPECT_EQ(dec.stats().decoded, seq.size());
+	enc.setRedundancy(0);
+	EXPECT_EQ(enc.redundancy(), 1u);
+}
+
 TEST(KeyframeCodec, LossWithoutRedundancyNeedsIntra)
 {
 	const auto seq = syntheticSequence(12);

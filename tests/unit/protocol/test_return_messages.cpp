@@ -75,7 +75,8 @@ TEST(ReturnMessages, RoundTrip)
 {
 	for (const Message &m : { Message{ goldenNack() }, Message{ goldenHeartbeat() },
 				  Message{ Request{ kRequestSession | kRequestTexture } },
-				  Message{ Heartbeat{ PeerRole::Sender, 0, 0, 42, 0, 7, 0 } } }) {
+				  Message{ Heartbeat{ PeerRole::Sender, 0, 0, 42, 0, 7, 0, 0, 0 } },
+				  Message{ Heartbeat{ PeerRole::Sender, 0, 0, 42, 0, 7, 0, 90, 1765555200123456ull } } }) {
 		auto d = decodeDatagram(encoded(m));
 		ASSERT_TRUE(d.ok());
 		EXPECT_EQ(d->header, kHeader);
@@ -98,12 +99,22 @@ TEST(ReturnMessages, GoldenHeartbeatAndRequest)
 {
 	const std::vector<uint8_t> hb{ 0xfc, 0x16, 0x00, 0x01, 0x02, 0x03, 0x04, 0x00, 0x00, 0x00, 0x05,
 				       0x01, 0x01, 0x00, 0x06, 0x00, 0x00, 0x00, 0x64, 0x00, 0x00, 0x12, 0x34,
-				       0x00, 0x00, 0x02, 0x00, 0x00, 0x00, 0x00, 0x03 };
+				       0x00, 0x00, 0x02, 0x00, 0x00, 0x00, 0x00, 0x03,
+				       0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00 };
 	std::vector<uint8_t> d = encoded(Message{ goldenHeartbeat() });
 	ASSERT_EQ(d.size(), kOverhead + kHeartbeatBodySize);
 	EXPECT_EQ(std::vector<uint8_t>(d.begin(), d.end() - 4), hb);
 	EXPECT_EQ(crc32c(std::span(d).first(d.size() - 4)), (uint32_t{ d[d.size() - 4] } << 24) |
 		  (uint32_t{ d[d.size() - 3] } << 16) | (uint32_t{ d[d.size() - 2] } << 8) | d[d.size() - 1]);
+	expectTruncatedPrefixes(d);
+
+	/* A sender's clock report: frame 90 captured at 2025-12-12 16:00:00.123456 UTC. */
+	d = encoded(Message{ Heartbeat{ PeerRole::Sender, 0, 0, 42, 0, 7, 0, 90, 1765555200123456ull } });
+	const std::vector<uint8_t> sr{ 0xfc, 0x16, 0x00, 0x01, 0x02, 0x03, 0x04, 0x00, 0x00, 0x00, 0x05,
+				       0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x2a, 0x00, 0x00, 0x00, 0x00,
+				       0x00, 0x00, 0x00, 0x07, 0x00, 0x00, 0x00, 0x00,
+				       0x00, 0x00, 0x00, 0x5a, 0x00, 0x06, 0x45, 0xc3, 0x5a, 0x88, 0xe2, 0x40 };
+	EXPECT_EQ(std::vector<uint8_t>(d.begin(), d.end() - 4), sr);
 	expectTruncatedPrefixes(d);
 
 	d = encoded(Message{ Request{ kRequestTexture } });
@@ -157,6 +168,11 @@ TEST(ReturnMessages, FieldRanges)
 	EXPECT_EQ(decodeError(reseal(w)), DecodeError::BadValue);
 	/* A sender's heartbeat carries no receiver fields. */
 	EXPECT_FALSE(encodeDatagram(kHeader, Message{ Heartbeat{ PeerRole::Sender, 1, 0, 0, 0, 0, 0 } }).ok());
+	/* A clock frame without a clock time, and a receiver's clock report, are refused. */
+	EXPECT_FALSE(encodeDatagram(kHeader, Message{ Heartbeat{ PeerRole::Sender, 0, 0, 0, 0, 0, 0, 5, 0 } }).ok());
+	w = encoded(Message{ goldenHeartbeat() });
+	w[11 + 31] = 1; /* receiver clock time */
+	EXPECT_EQ(decodeError(reseal(w)), DecodeError::BadValue);
 
 	w = encoded(Message{ Request{ kRequestSession } });
 	w[11] = 0;

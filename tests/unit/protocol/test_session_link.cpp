@@ -134,6 +134,8 @@ struct Link {
 					}
 					records[r.frame] = r;
 				}
+			} else if (auto *c = std::get_if<ClockReport>(&e)) {
+				clocks.push_back(*c);
 			} else {
 				byes++;
 			}
@@ -165,6 +167,7 @@ struct Link {
 	std::map<uint32_t, KeyframeRecord> records;
 	std::vector<uint8_t> texture;
 	std::vector<uint32_t> sessions;
+	std::vector<ClockReport> clocks;
 	int byes = 0;
 	std::vector<std::pair<SessionTime, std::size_t>> sentLog;
 };
@@ -221,7 +224,12 @@ TEST(SessionLink, ThirtyPercentLossKeepsRunning)
 	EXPECT_GT(link.records.size(), link.pushed.size() * 8 / 10);
 	const std::size_t missing = link.pushed.size() - link.records.size();
 	EXPECT_LE(s.keyframesLost, missing);
-	EXPECT_GE(s.keyframesLost + 3, missing);
+	/* Settled: older than the oldest record (R = 3, every 3 frames) of the newest datagram in. */
+	const uint32_t newest = link.records.rbegin()->first;
+	std::size_t settled = 0;
+	for (const auto &[frame, rec] : link.pushed)
+		settled += !link.records.count(frame) && frame + 6 < newest;
+	EXPECT_GE(s.keyframesLost, settled);
 	EXPECT_GT(s.sequenceLost, 0u);
 }
 
@@ -300,6 +308,137 @@ TEST(SessionLink, LateReceiverWithReturnPathAsks)
 	EXPECT_EQ(link.texture, tex);
 	EXPECT_GT(link.receiver.stats().requestsSent + link.receiver.stats().nacksSent, 0u);
 	EXPECT_EQ(link.sender.stats().handshakenPeers, 1u);
+}
+
+TEST(SessionLink, LateReceiverHasTheTextureWithinASecond)
+{
+	/* The pass is long over when the receiver comes: it must not wait for a stall to ask. */
+	const auto tex = makeTexture(20000, 15);
+	SenderConfig sc = senderConfig(0x1a80);
+	sc.maxKbps = 0;
+	Link link(sc, {}, {}, {}, 16);
+	ASSERT_TRUE(link.sender.start(baseParams(), tex, 0us).ok());
+	link.receiverOn = false;
+	link.run(0us, 3s);
+	link.receiverOn = true;
+	link.run(3s, 5s);
+	ASSERT_EQ(link.texture, tex);
+	ASSERT_TRUE(link.receiver.stats().textureTime.has_value());
+	EXPECT_LT(*link.receiver.stats().textureTime, 300ms);
+	/* No capture clock was set here: SESSION replies carry none. */
+	EXPECT_TRUE(link.clocks.empty());
+}
+
+TEST(SessionLink, RepairsLeaveOutWhatTheRunningPassStillSends)
+{
+	/* A slow link: the receiver joins while the first pass is under way. */
+	const auto tex = makeTexture(12000, 17);
+	SenderConfig sc = senderConfig(0x1a81);
+	sc.maxKbps = 64;
+	Link link(sc, {}, {}, {}, 18);
+	ASSERT_TRUE(link.sender.start(baseParams(), tex, 0us).ok());
+	link.receiverOn = false;
+	link.run(0us, 1500ms);
+	link.receiverOn = true;
+	link.run(1500ms, 12s);
+	ASSERT_EQ(link.texture, tex);
+	const SenderStats &s = link.sender.stats();
+	EXPECT_GT(s.repairsInPass, 0u);
+	/* Repaired: only the fragments that went by before the join; the pass brought the rest once. */
+	const std::size_t fragments = link.sender.params().fragmentCount;
+	EXPECT_GT(s.repairsSent, 0u);
+	EXPECT_LT(s.repairsSent, fragments);
+	EXPECT_EQ(s.sent.byType[static_cast<int>(MessageType::BaseTexture)].datagrams, fragments + s.repairsSent);
+}
+
+TEST(SessionLink, ClockReportsReachTheReceiver)
+{
+	Link link(senderConfig(0xc10c), {}, {}, {}, 19);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 20), 0us).ok());
+	link.run(0us, 1s);
+	EXPECT_TRUE(link.clocks.empty()); /* nothing to report before a frame was captured */
+	/* The daemon sets the clock on every frame; reports go at once, then every 5 s. */
+	for (SessionTime t = 1s; t < 12s; t += 1ms) {
+		if ((t.count() / 1000) % 33 == 0)
+			link.sender.setCaptureClock(static_cast<uint32_t>(t.count() / 33333), 1'700'000'000'000'000ull + t.count());
+		link.step(t);
+	}
+	ASSERT_EQ(link.clocks.size(), 3u);
+	for (const ClockReport &c : link.clocks) {
+		EXPECT_NEAR(static_cast<double>(c.wallMicros - 1'700'000'000'000'000ull) / 33333.0, c.frame, 1.0);
+		EXPECT_GE(c.frame, 30u);
+	}
+	EXPECT_LT(link.clocks[0].wallMicros - 1'700'000'000'000'000ull, 1'100'000u);
+
+	/* The source fell behind (its clock slipped): reported within a second, not at the next 5 s. */
+	const std::size_t before = link.clocks.size();
+	link.sender.setCaptureClock(400, 1'700'000'000'000'000ull + 13'500'000ull, true);
+	for (SessionTime t = 12s; t < 13500ms; t += 1ms)
+		link.step(t);
+	ASSERT_EQ(link.clocks.size(), before + 1);
+	EXPECT_EQ(link.clocks.back().frame, 400u);
+
+	/* A receiver that joins late gets the clock with its SESSION reply, not 5 s later. */
+	SenderConfig sc = senderConfig(0xc10d);
+	sc.sessionRepeat = 30s;
+	Link late(sc, {}, {}, {}, 27);
+	ASSERT_TRUE(late.sender.start(baseParams(), makeTexture(3000, 28), 0us).ok());
+	late.receiverOn = false;
+	/* Periodic reports go at 0 s, 5 s and 10 s: one at 6.5 s can only be the reply's. */
+	for (SessionTime t = 0us; t < 8s; t += 1ms) {
+		if (t == 6500ms)
+			late.receiverOn = true;
+		if ((t.count() / 1000) % 33 == 0)
+			late.sender.setCaptureClock(static_cast<uint32_t>(t.count() / 33333), 1'700'000'000'000'000ull + t.count());
+		if ((t.count() / 1000) % 100 == 0) {
+			ASSERT_TRUE(late.sender.pushKeyframe(makeRecord(late.nextFrame, late.rng), t).ok());
+			late.nextFrame += 3;
+		}
+		late.step(t);
+		if (!late.clocks.empty()) {
+			EXPECT_GE(t, 6500ms);
+			EXPECT_LT(t, 6700ms);
+			break;
+		}
+	}
+	EXPECT_FALSE(late.clocks.empty());
+}
+
+TEST(SessionLink, RedundancyFollowsTheReportedLoss)
+{
+	/* Clean link: after the hold, two records per datagram. */
+	Link clean(senderConfig(0xada0), {}, {}, {}, 21);
+	ASSERT_TRUE(clean.sender.start(baseParams(), makeTexture(3000, 22), 0us).ok());
+	EXPECT_EQ(clean.sender.stats().redundancy, 3u);
+	clean.run(0us, 8s);
+	EXPECT_EQ(clean.sender.stats().redundancy, 2u);
+	EXPECT_LT(clean.sender.stats().reportedLoss, 0.02);
+
+	/* Then the link turns lossy: redundancy goes back up at the next reports, and little is lost for good. */
+	clean.downPipe.imp_ = { 0.10, 0, 0ms };
+	const uint64_t lostBefore = clean.receiver.stats().keyframesLost;
+	clean.run(8s, 20s);
+	EXPECT_EQ(clean.sender.stats().redundancy, 3u);
+	EXPECT_GT(clean.sender.stats().reportedLoss, 0.05);
+	EXPECT_LT(clean.receiver.stats().keyframesLost - lostBefore, 12u);
+
+	/* Without a return path nothing is reported: it stays at the configured most. */
+	ReceiverConfig mute;
+	mute.returnPath = false;
+	SenderConfig sc = senderConfig(0xada1);
+	sc.textureRepeat = 2s;
+	Link silent(sc, mute, {}, {}, 23);
+	ASSERT_TRUE(silent.sender.start(baseParams(), makeTexture(3000, 24), 0us).ok());
+	silent.run(0us, 8s);
+	EXPECT_EQ(silent.sender.stats().redundancy, 3u);
+
+	/* And it can be turned off. */
+	SenderConfig fixed = senderConfig(0xada2);
+	fixed.adaptiveRedundancy = false;
+	Link pinned(fixed, {}, {}, {}, 25);
+	ASSERT_TRUE(pinned.sender.start(baseParams(), makeTexture(3000, 26), 0us).ok());
+	pinned.run(0us, 8s);
+	EXPECT_EQ(pinned.sender.stats().redundancy, 3u);
 }
 
 TEST(SessionLink, NewSessionIdResetsReceiver)

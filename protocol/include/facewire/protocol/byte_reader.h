@@ -45,6 +45,14 @@ public:
 		pos_ += 4;
 		return true;
 	}
+	bool u64(uint64_t &v)
+	{
+		uint32_t hi = 0, lo = 0;
+		if (remaining() < 8 || !u32(hi) || !u32(lo))
+			return false;
+		v = (static_cast<uint64_t>(hi) << 32) | lo;
+		return true;
+	}
 	/* A view of the next n bytes; nothing is copied or allocated. */
 	bool bytes(std::size_t n, std::span<const uint8_t> &out)
 	{

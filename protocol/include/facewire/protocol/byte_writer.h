@@ -26,6 +26,11 @@ public:
 		out_.push_back(static_cast<uint8_t>(v >> 8));
 		out_.push_back(static_cast<uint8_t>(v));
 	}
+	void u64(uint64_t v)
+	{
+		u32(static_cast<uint32_t>(v >> 32));
+		u32(static_cast<uint32_t>(v));
+	}
 	void bytes(std::span<const uint8_t> data) { out_.insert(out_.end(), data.begin(), data.end()); }
 
 	std::size_t size() const { return out_.size(); }

@@ -37,6 +37,13 @@ public:
 	 */
 	Result<KeyframeMessage, EncodeError> encode(const KeyframeRecord &record);
 
+	/*
+	 * Records per message from now on, 1..config().redundancy (clamped): the
+	 * sender lowers it on a clean link and raises it when receivers report loss.
+	 */
+	void setRedundancy(unsigned records);
+	unsigned redundancy() const { return active_; }
+
 	/* The next record is intra, e.g. after the receiver reported a loss. */
 	void forceIntra() { forceIntra_ = true; }
 	/* Forget everything, as at session start. */
@@ -50,6 +57,7 @@ private:
 	std::deque<CodedKeyframe> sent_;	/* newest first, at most redundancy */
 	uint64_t count_ = 0;
 	bool forceIntra_ = false;
+	unsigned active_;
 };
 
 } /* namespace facewire::protocol */

@@ -116,6 +116,13 @@ struct Heartbeat {
 	uint32_t echoSequence = 0;	/* receiver: highest sequence accepted from the sender */
 	uint32_t datagrams = 0;		/* datagrams received (receiver) or sent (sender) */
 	uint32_t lost = 0;		/* receiver: sequence numbers never received */
+	/*
+	 * Sender: a clock report, as in an RTCP sender report. clockTime is
+	 * when frame clockFrame was captured, in microseconds since the Unix
+	 * epoch on the sender's wall clock; 0 = no report. Receiver: both 0.
+	 */
+	uint32_t clockFrame = 0;
+	uint64_t clockTime = 0;
 
 	bool operator==(const Heartbeat &) const = default;
 };

@@ -62,7 +62,12 @@ struct KeyframesReceived {
 struct SessionEnded {
 	Bye bye;
 };
-using ReceiverEvent = std::variant<SessionStarted, TextureComplete, KeyframesReceived, SessionEnded>;
+/* The sender's capture clock: frame `frame` was captured at `wallMicros` (its wall clock, Unix epoch). */
+struct ClockReport {
+	uint32_t frame = 0;
+	uint64_t wallMicros = 0;
+};
+using ReceiverEvent = std::variant<SessionStarted, TextureComplete, KeyframesReceived, SessionEnded, ClockReport>;
 
 struct ReceiverStats {
 	TrafficCounters received;
@@ -116,6 +121,8 @@ public:
 	const SessionParams &params() const { return params_; }
 	bool textureComplete() const { return texture_.complete(); }
 	std::size_t heldDatagrams() const { return held_.size(); }
+	/* When the current stream's first datagram came (its tracking began). */
+	SessionTime trackingSince() const { return started_; }
 	const ReceiverStats &stats() const { return stats_; }
 
 private:
@@ -165,6 +172,8 @@ private:
 	uint32_t highestFragment_ = 0;
 	bool anyFragment_ = false;
 	SessionTime lastFragment_{ 0 };
+	/* Tracking began after the stream's first datagram: the texture pass may be over. */
+	bool joinedLate_ = false;
 
 	uint32_t rendered_ = 0;
 	uint32_t sequence_ = 0;

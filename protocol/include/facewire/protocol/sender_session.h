@@ -22,11 +22,21 @@ namespace facewire::protocol {
 struct SenderConfig {
 	/* Random per session, chosen by the caller (a new one after every restart). */
 	uint32_t sessionId = 0;
-	/* Records per KEYFRAME datagram: the new one and redundancy - 1 before it. */
+	/* Records per KEYFRAME datagram: the new one and redundancy - 1 before it (the most, when adaptive). */
 	unsigned redundancy = 3;
+	/*
+	 * Fit the records per datagram to the loss handshaken receivers report
+	 * in their HEARTBEATs: 2 while every one reports under 2% loss, else
+	 * `redundancy`. Without reports (no return path) it stays at `redundancy`.
+	 */
+	bool adaptiveRedundancy = true;
+	/* A lower redundancy is taken only after the loss stayed low this long; a higher one at once. */
+	SessionTime redundancyHold = std::chrono::seconds(3);
 	unsigned intraPeriod = 32;
 	/* SESSION to the stream destination this often, for receivers that join late. */
 	SessionTime sessionRepeat = std::chrono::seconds(1);
+	/* The repeat interval once a handshaken peer exists (it asks when it needs SESSION). */
+	SessionTime sessionRepeatHandshaken = std::chrono::seconds(1);
 	/* The least gap between two SESSIONs however they are asked for. */
 	SessionTime minSessionGap = std::chrono::milliseconds(200);
 	/* The whole texture again this long after the last pass ended; 0 = never (return path). */
@@ -34,10 +44,13 @@ struct SenderConfig {
 	/* Link rate, UDP/IP headers included; 0 = unlimited. */
 	double maxKbps = 0;
 	std::size_t ipHeaderSize = kUdpIpv4HeaderSize;
-	/* BASE_TEXTURE payload per datagram; 0 = chosen from maxKbps (a quarter of a second's budget). */
+	/* BASE_TEXTURE payload per datagram; 0 = chosen from maxKbps (an eighth of a second's budget). */
 	uint16_t fragmentSize = 0;
 	/* HEARTBEAT to the stream destination after this long without sending anything; 0 = never. */
 	SessionTime heartbeatInterval = std::chrono::seconds(1);
+	/* A HEARTBEAT with the capture clock to the stream destination at least this often; 0 = never. */
+	SessionTime clockReportInterval = std::chrono::seconds(5);
+	SessionTime clockSlipInterval = std::chrono::seconds(1);
 	/* Every peer counts as handshaken (the channel authenticates datagrams). */
 	bool authenticatedLink = false;
 	std::size_t maxPeers = 32;
@@ -60,10 +73,15 @@ struct SenderStats {
 	uint64_t refused = 0;		/* requests/NACKs from peers that are not handshaken */
 	uint64_t repairsSent = 0;	/* fragments sent to a peer on NACK or REQUEST */
 	uint64_t repairsCapped = 0;	/* fragments not sent again: maxRepairsPerFragment reached */
+	uint64_t repairsInPass = 0;	/* asked for, but the running stream pass is still to send them */
 	uint64_t keyframesDropped = 0;	/* queue overflow under the rate limit */
 	uint64_t keyframesSent = 0;
 	uint64_t texturePasses = 0;	/* complete passes to the stream destination */
 	SessionTime maxKeyframeDelay{ 0 };	/* longest time a keyframe waited for the rate limit */
+	unsigned redundancy = 0;		/* records per KEYFRAME datagram now */
+	uint64_t redundancyChanges = 0;
+	double reportedLoss = 0;		/* the worst handshaken receiver's, smoothed */
+	std::size_t maxWindowBytes = 0;		/* the busiest 1 s on the wire (with maxKbps) */
 	std::size_t peers = 0;
 	std::size_t handshakenPeers = 0;
 };
@@ -89,6 +107,16 @@ public:
 
 	/* Queues the keyframe; it goes out at the next poll(), ahead of texture fragments. */
 	Result<std::size_t, EncodeError> pushKeyframe(const KeyframeRecord &record, SessionTime now);
+
+	/*
+	 * Frame `frame` was captured at `wallMicros` (microseconds since the
+	 * Unix epoch, the sender's wall clock). The newest one goes out in
+	 * sender HEARTBEATs, so receivers can tell capture-to-display latency.
+	 * A `slipped` clock (frames no longer at frame / fps from the last
+	 * report: the source fell behind) is reported soon, at most once per
+	 * clockSlipInterval.
+	 */
+	void setCaptureClock(uint32_t frame, uint64_t wallMicros, bool slipped = false);
 
 	/* A datagram from a receiver (HEARTBEAT, NACK, REQUEST). */
 	void onDatagram(PeerId from, std::span<const uint8_t> bytes, SessionTime now);
@@ -117,6 +145,10 @@ private:
 		SessionTime repairsSince{ 0 };
 		std::vector<bool> queued;
 		std::deque<uint16_t> repairQueue;
+		/* Loss from its HEARTBEATs: the counters of the last one, and a smoothed fraction. */
+		bool reported = false;
+		uint32_t lastDatagrams = 0, lastLost = 0;
+		double loss = 0;
 	};
 
 	double bytesPerSecond() const { return config_.maxKbps * 1000.0 / 8.0; }
@@ -132,6 +164,8 @@ private:
 	Peer *peer(PeerId id, SessionTime now);
 	void expirePeers(SessionTime now);
 	void queueRepair(Peer &p, uint16_t index, SessionTime now);
+	void onLossReport(Peer &p, const Heartbeat &h, SessionTime now);
+	void adaptRedundancy(SessionTime now);
 
 	SenderConfig config_;
 	SenderStats stats_;
@@ -170,8 +204,16 @@ private:
 	/* The base frame's record, intra, repeated with SESSION replies and texture passes. */
 	std::optional<KeyframeMessage> baseKeyframe_;
 	std::size_t lastKeyframeSize_ = 0;	/* the largest keyframe datagram so far (intra ones) */
+	double meanKeyframeSize_ = 0;		/* running mean over the last ~64 */
+	uint64_t keyframesSized_ = 0;
 
 	std::map<PeerId, Peer> peers_;
+
+	SessionTime lowLossSince_ = kNever;
+	uint32_t clockFrame_ = 0;
+	uint64_t clockTime_ = 0;
+	bool clockSlipped_ = false;
+	SessionTime lastClockReport_{ INT64_MIN / 2 };
 };
 
 } /* namespace facewire::protocol */
