@@ -26,9 +26,16 @@ int main(int argc, char **argv)
 		->check(CLI::NonNegativeNumber)->capture_default_str();
 	app.add_option("--redundancy", cfg.redundancy, "Keyframe records per datagram (new + previous)")
 		->check(CLI::Range(1, 8))->capture_default_str();
+	app.add_flag("!--fixed-redundancy", cfg.adaptiveRedundancy,
+		     "Always send --redundancy records (default: 2 while receivers report under 2% loss)");
+	app.add_option("--texture-bytes", cfg.textureBytes,
+		       "Base texture budget in bytes (0: half of what --max-kbps carries in 3 s; none when unlimited)")
+		->capture_default_str();
 	app.add_option("--key-file", cfg.keyFile, "Pre-shared key (32 raw bytes or 64 hex digits, mode 0600): encrypted mode");
 	app.add_option("--key-env", cfg.keyEnv, "Name of an environment variable holding the key in hex");
 	app.add_option("--stats-json", cfg.statsJson, "Write counters here at exit");
+	app.add_option("--stats-interval", cfg.statsIntervalSeconds, "Seconds between stats lines in the log (0: none)")
+		->check(CLI::NonNegativeNumber)->capture_default_str();
 	app.add_option("--lookahead,-N", cfg.stream.selector.lookahead, "Predictive frames N")->check(CLI::Range(1, 64))->capture_default_str();
 	app.add_option("--threshold,-t", cfg.stream.selector.threshold, "Reversal threshold")->check(CLI::PositiveNumber)->capture_default_str();
 	app.add_option("--threshold-mode", thresholdMode, "px or iod")->check(CLI::IsMember({ "px", "iod" }))->capture_default_str();

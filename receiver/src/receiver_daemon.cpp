@@ -3,19 +3,24 @@
 #include "facewire/receiver/receiver_daemon.h"
 
 #include <chrono>
+#include <deque>
 #include <fstream>
 #include <optional>
 
 #include <asio.hpp>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
+#include "facewire/common/histogram.h"
 #include "facewire/common/log.h"
+#include "facewire/common/log_rate_limiter.h"
 #include "facewire/common/quantization.h"
 #include "facewire/protocol/key_file.h"
 #include "facewire/protocol/receiver_session.h"
 #include "facewire/protocol/replay_window.h"
 #include "facewire/protocol/secure_channel.h"
+#include "facewire/protocol/traffic_report.h"
 #include "facewire/protocol/transport/address.h"
 #include "facewire/protocol/transport/link.h"
 #include "facewire/receiver/feature_track.h"
@@ -30,6 +35,8 @@ namespace {
 using Clock = std::chrono::steady_clock;
 /* Longest playout waits for the base texture before it shows grey frames. */
 constexpr auto kTextureWait = std::chrono::seconds(10);
+/* Sessions whose start-up times the stats keep (a restart loop must not grow them). */
+constexpr std::size_t kSessionHistory = 16;
 namespace proto = facewire::protocol;
 namespace transport = facewire::protocol::transport;
 
@@ -61,6 +68,9 @@ private:
 	void stop(int code);
 	nlohmann::json statsJson() const;
 	void scheduleStats();
+	void logStatsLine();
+	void noteDrops(const proto::ReceiverStats &before);
+	double secondsSinceStart() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
 
 	ReceiverDaemonConfig config_;
 	asio::io_context io_;
@@ -94,7 +104,31 @@ private:
 	/* Counters of this stage; the session and link keep their own. */
 	uint64_t framesRendered_ = 0, framesInterpolated_ = 0, framesHeld_ = 0, framesNoTexture_ = 0;
 	uint64_t sessions_ = 0, openErrors_ = 0, sinkErrors_ = 0;
-	std::vector<double> renderMs_;
+	common::Histogram renderMs_{ 0.05, 200.0 };
+
+	/*
+	 * Capture-to-display latency: the sender's clock reports say when a
+	 * frame was captured on its wall clock; frame k was captured
+	 * (k - frame) / fps after that. Rendering it is the display time.
+	 */
+	std::optional<proto::ClockReport> clock_;
+	uint64_t framesUnmeasured_ = 0;
+	common::Histogram latencyMs_{ 1.0, 10000.0 };
+	common::Histogram latencyWindowMs_{ 1.0, 10000.0 };
+
+	/* Start-up of each session: when it was heard, its SESSION, texture and first reconstructed frame. */
+	struct SessionTiming {
+		uint32_t id = 0;
+		double heardAt = -1, startedAt = -1, textureAt = -1, firstFrameAt = -1;
+	};
+	std::deque<SessionTiming> timings_;
+
+	/* For the periodic line: the previous snapshot. */
+	proto::TrafficCounters lastIn_, lastOut_;
+	uint64_t lastRendered_ = 0, lastReconstructed_ = 0;
+	uint64_t reconstructed_ = 0;
+	Clock::time_point lastStatsAt_ = Clock::now();
+	common::LogRateLimiter dropLog_;
 };
 
 int ReceiverDaemon::setUp()
@@ -157,16 +191,22 @@ void ReceiverDaemon::onDatagram(std::span<const uint8_t> bytes)
 	if (stopped_)
 		return;
 	std::vector<proto::ReceiverEvent> events;
+	const proto::ReceiverStats before = session_->stats();
 	if (secure_) {
 		auto opened = secure_->open(bytes, replay_);
 		if (!opened) {
 			++openErrors_;
+			uint64_t held = 0;
+			if (dropLog_.allow(Clock::now(), held))
+				FW_LOG(Net, warn, "dropped a {}-byte datagram: {}{}", bytes.size(), proto::toString(opened.error()),
+				       held ? fmt::format(" ({} more dropped since the last such line)", held) : "");
 			return;
 		}
 		events = session_->onDatagram(*opened, now());
 	} else {
 		events = session_->onDatagram(bytes, now());
 	}
+	noteDrops(before);
 	for (const auto &e : events)
 		handle(e);
 	auto polled = session_->poll(now());
@@ -176,6 +216,36 @@ void ReceiverDaemon::onDatagram(std::span<const uint8_t> bytes)
 	scheduleTick();
 }
 
+/* What the session refused of the last datagram, logged at a rate limit (it is counted anyway). */
+void ReceiverDaemon::noteDrops(const proto::ReceiverStats &before)
+{
+	const proto::ReceiverStats &s = session_->stats();
+	const char *why = nullptr;
+	std::string detail;
+	if (s.malformedTotal != before.malformedTotal) {
+		why = "malformed";
+		for (int e = 0; e < 16; ++e)
+			if (s.malformed[e] != before.malformed[e])
+				detail = proto::toString(static_cast<proto::DecodeError>(e));
+	} else if (s.staleSession != before.staleSession) {
+		why = "of an ended session";
+	} else if (s.otherSession != before.otherSession) {
+		why = "of another session (the current one is live)";
+	} else if (s.tooFar != before.tooFar) {
+		why = "implausible sequence jump";
+	} else if (s.unexpected != before.unexpected) {
+		why = "a message type receivers do not take";
+	} else if (s.textureErrors != before.textureErrors) {
+		why = "inconsistent with the session";
+	}
+	if (!why)
+		return;
+	uint64_t held = 0;
+	if (dropLog_.allow(Clock::now(), held))
+		FW_LOG(Proto, warn, "dropped a datagram: {}{}{}", why, detail.empty() ? "" : " (" + detail + ")",
+		       held ? fmt::format("; {} more dropped since the last such line", held) : "");
+}
+
 void ReceiverDaemon::handle(const proto::ReceiverEvent &event)
 {
 	if (const auto *s = std::get_if<proto::SessionStarted>(&event)) {
@@ -183,6 +253,14 @@ void ReceiverDaemon::handle(const proto::ReceiverEvent &event)
 		haveSession_ = true;
 		sessionStart_ = Clock::now();
 		++sessions_;
+		clock_.reset();
+		SessionTiming timing;
+		timing.id = s->sessionId;
+		timing.heardAt = std::chrono::duration<double>(session_->trackingSince()).count();
+		timing.startedAt = secondsSinceStart();
+		timings_.push_back(timing);
+		if (timings_.size() > kSessionHistory)
+			timings_.pop_front();
 		quantStep_ = static_cast<float>(params_.quantStep) / 1024.0f;
 		const double fps = params_.frameRateDen ? static_cast<double>(params_.frameRateNum) / params_.frameRateDen : 30.0;
 		PlayoutConfig pc;
@@ -208,6 +286,8 @@ void ReceiverDaemon::handle(const proto::ReceiverEvent &event)
 		       params_.width, params_.height, pc.fps, params_.lookahead, pc.delay.count() / 1000);
 	} else if (const auto *t = std::get_if<proto::TextureComplete>(&event)) {
 		texture_ = t->bytes;
+		if (!timings_.empty())
+			timings_.back().textureAt = secondsSinceStart();
 		FW_LOG(Proto, info, "base texture complete: {} bytes after {} ms", texture_.size(), t->elapsed.count() / 1000);
 		maybeCreateReconstructor();
 	} else if (const auto *k = std::get_if<proto::KeyframesReceived>(&event)) {
@@ -226,6 +306,10 @@ void ReceiverDaemon::handle(const proto::ReceiverEvent &event)
 			playout_.onKeyframe(r.frame, arrival);
 		}
 		maybeCreateReconstructor();
+	} else if (const auto *c = std::get_if<proto::ClockReport>(&event)) {
+		if (!clock_)
+			FW_LOG(Proto, debug, "sender clock: frame {} at {} us", c->frame, c->wallMicros);
+		clock_ = *c;
 	} else if (const auto *b = std::get_if<proto::SessionEnded>(&event)) {
 		byeFrame_ = b->bye.lastFrame;
 		FW_LOG(Proto, info, "BYE: last frame {}", b->bye.lastFrame);
@@ -247,9 +331,20 @@ void ReceiverDaemon::maybeCreateReconstructor()
 		return;
 	const common::FeatureVector baseFv = *baseFv_;
 	cv::Mat base = cv::imdecode(texture_, cv::IMREAD_COLOR);
-	if (base.empty() || base.cols != params_.width || base.rows != params_.height) {
-		FW_LOG(Proto, warn, "base texture does not decode to {}x{}", params_.width, params_.height);
+	/* A thin link's texture may be smaller, at the frame's aspect ratio (docs/protocol.md): scale it up. */
+	const bool sameAspect = !base.empty() && base.cols <= params_.width && base.rows <= params_.height &&
+				std::abs(static_cast<double>(base.cols) * params_.height -
+					 static_cast<double>(base.rows) * params_.width) <=
+					0.02 * static_cast<double>(params_.width) * params_.height;
+	if (!sameAspect) {
+		FW_LOG(Proto, warn, "base texture does not decode to {}x{} or a smaller picture of its shape",
+		       params_.width, params_.height);
 		return;
+	}
+	if (base.cols != params_.width || base.rows != params_.height) {
+		cv::Mat full;
+		cv::resize(base, full, cv::Size(params_.width, params_.height), 0, 0, cv::INTER_CUBIC);
+		base = full;
 	}
 	ReconstructorConfig rc;
 	rc.mesh = config_.mesh == "candide3" ? MeshKind::Candide3 : MeshKind::Builtin;
@@ -271,7 +366,10 @@ void ReceiverDaemon::render(int64_t frame)
 	if (recon_ && st != TrackStatus::Before) {
 		const auto t0 = Clock::now();
 		recon_->render(fv, frame_);
-		renderMs_.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+		renderMs_.add(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+		++reconstructed_;
+		if (!timings_.empty() && timings_.back().firstFrameAt < 0)
+			timings_.back().firstFrameAt = secondsSinceStart();
 		if (st == TrackStatus::Interpolated)
 			++framesInterpolated_;
 		else if (st == TrackStatus::Held)
@@ -285,6 +383,17 @@ void ReceiverDaemon::render(int64_t frame)
 		if (!sink->write(frame_, static_cast<int64_t>(framesRendered_)))
 			++sinkErrors_;
 	++framesRendered_;
+	/* Displayed now: the sinks have it. */
+	if (clock_ && playout_.fps() > 0) {
+		const double captured = static_cast<double>(clock_->wallMicros) +
+					(static_cast<double>(frame) - clock_->frame) * 1e6 / playout_.fps();
+		const double nowUs = static_cast<double>(std::chrono::duration_cast<std::chrono::microseconds>(
+			std::chrono::system_clock::now().time_since_epoch()).count());
+		latencyMs_.add((nowUs - captured) / 1000.0);
+		latencyWindowMs_.add((nowUs - captured) / 1000.0);
+	} else {
+		++framesUnmeasured_;
+	}
 	session_->setRenderedFrame(static_cast<uint32_t>(frame));
 	track_.dropBefore(frame);
 }
@@ -338,28 +447,20 @@ void ReceiverDaemon::scheduleTick()
 nlohmann::json ReceiverDaemon::statsJson() const
 {
 	const auto &s = session_->stats();
-	auto traffic = [](const proto::TrafficCounters &c) {
-		static const char *names[] = { "malformed", "session", "base_texture", "keyframe", "bye", "nack", "heartbeat", "request" };
-		nlohmann::json j;
-		for (uint8_t t = 0; t <= proto::kMaxMessageType; ++t)
-			if (c.byType[t].datagrams)
-				j[names[t]] = { { "datagrams", c.byType[t].datagrams }, { "bytes", c.byType[t].bytes },
-						{ "wire_bytes", c.byType[t].wireBytes } };
-		const auto total = c.total();
-		j["total"] = { { "datagrams", total.datagrams }, { "bytes", total.bytes }, { "wire_bytes", total.wireBytes } };
-		return j;
-	};
 	nlohmann::json j;
 	j["sessions"] = sessions_;
-	j["received"] = traffic(s.received);
-	j["sent"] = traffic(s.sent);
+	j["received"] = proto::trafficJson(s.received);
+	j["sent"] = proto::trafficJson(s.sent);
 	j["malformed"] = s.malformedTotal;
 	j["duplicates"] = s.duplicates;
 	j["reordered"] = s.reordered;
+	j["stale_session"] = s.staleSession;
+	j["other_session"] = s.otherSession;
 	j["keyframes"] = { { "received", s.keyframesReceived }, { "repaired", s.keyframesRecovered },
 			   { "lost", s.keyframesLost } };
-	j["frames"] = { { "rendered", framesRendered_ }, { "interpolated", framesInterpolated_ },
-			{ "held", framesHeld_ }, { "without_texture", framesNoTexture_ } };
+	j["frames"] = { { "rendered", framesRendered_ }, { "reconstructed", reconstructed_ },
+			{ "interpolated", framesInterpolated_ }, { "held", framesHeld_ },
+			{ "without_texture", framesNoTexture_ } };
 	j["texture_ms"] = s.textureTime ? nlohmann::json(static_cast<double>(s.textureTime->count()) / 1000.0)
 					: nlohmann::json(nullptr);
 	j["nacks_sent"] = s.nacksSent;
@@ -367,12 +468,57 @@ nlohmann::json ReceiverDaemon::statsJson() const
 	j["secure_open_errors"] = openErrors_;
 	j["sink_errors"] = sinkErrors_;
 	j["jitter_buffer_depth"] = session_->heldDatagrams();
-	if (!renderMs_.empty()) {
-		auto v = renderMs_;
-		std::sort(v.begin(), v.end());
-		j["reconstruct_ms"] = { { "p50", v[v.size() / 2] }, { "p90", v[v.size() * 9 / 10] } };
+	if (renderMs_.count())
+		j["reconstruct_ms"] = { { "p50", renderMs_.percentile(0.5) }, { "p90", renderMs_.percentile(0.9) },
+					{ "max", renderMs_.max() } };
+	/* Capture at the sender to display here; needs the sender's clock report and synchronised clocks. */
+	nlohmann::json lat = { { "frames", latencyMs_.count() }, { "frames_unmeasured", framesUnmeasured_ } };
+	if (latencyMs_.count())
+		for (auto [name, p] : { std::pair{ "p50", 0.5 }, { "p90", 0.9 }, { "p99", 0.99 } })
+			lat[name] = latencyMs_.percentile(p);
+	if (latencyMs_.count()) {
+		lat["max"] = latencyMs_.max();
+		lat["mean"] = latencyMs_.mean();
 	}
+	if (haveSession_) {
+		const double fps = playout_.fps();
+		lat["playout_delay_ms"] = (params_.lookahead / fps + config_.jitterMs / 1000.0) * 1000.0;
+		lat["lookahead_ms"] = params_.lookahead / fps * 1000.0;
+	}
+	j["latency_ms"] = lat;
+	nlohmann::json timings = nlohmann::json::array();
+	for (const SessionTiming &t : timings_) {
+		auto at = [](double v) { return v < 0 ? nlohmann::json(nullptr) : nlohmann::json(v); };
+		timings.push_back({ { "session_id", fmt::format("{:08x}", t.id) }, { "heard_s", at(t.heardAt) },
+				    { "started_s", at(t.startedAt) }, { "texture_s", at(t.textureAt) },
+				    { "first_frame_s", at(t.firstFrameAt) } });
+	}
+	j["session_timings"] = timings;
 	return j;
+}
+
+void ReceiverDaemon::logStatsLine()
+{
+	const auto &s = session_->stats();
+	const auto t = Clock::now();
+	const double secs = std::chrono::duration<double>(t - lastStatsAt_).count();
+	const double fps = secs > 0 ? static_cast<double>(framesRendered_ - lastRendered_) / secs : 0.0;
+	const double reconFps = secs > 0 ? static_cast<double>(reconstructed_ - lastReconstructed_) / secs : 0.0;
+	const std::string latency = latencyWindowMs_.count()
+		? fmt::format("latency p50 {:.0f} ms, p90 {:.0f} ms", latencyWindowMs_.percentile(0.5),
+			      latencyWindowMs_.percentile(0.9))
+		: std::string("latency unmeasured");
+	FW_LOG(Net, info, "stats: in {}; out {}; keyframes {} (repaired {}, lost {}); frames {:.1f}/s, "
+			   "reconstructed {:.1f}/s (held {}, no texture {}); jitter buffer {}; {}; malformed {}",
+	       proto::formatTrafficRates(s.received, lastIn_, secs), proto::formatTrafficRates(s.sent, lastOut_, secs),
+	       s.keyframesReceived, s.keyframesRecovered, s.keyframesLost, fps, reconFps, framesHeld_,
+	       framesNoTexture_, session_->heldDatagrams(), latency, s.malformedTotal + openErrors_);
+	lastIn_ = s.received;
+	lastOut_ = s.sent;
+	lastRendered_ = framesRendered_;
+	lastReconstructed_ = reconstructed_;
+	lastStatsAt_ = t;
+	latencyWindowMs_.clear();
 }
 
 void ReceiverDaemon::scheduleStats()
@@ -383,14 +529,8 @@ void ReceiverDaemon::scheduleStats()
 	statsTimer_.async_wait([this](const std::error_code &ec) {
 		if (ec || stopped_)
 			return;
-		const auto j = statsJson();
-		FW_LOG(Net, info, "stats: in {} B ({} datagrams), keyframes {} (repaired {}, lost {}), frames {} "
-				   "(held {}, no texture {}), malformed {}",
-		       j["received"]["total"]["wire_bytes"].get<uint64_t>(), j["received"]["total"]["datagrams"].get<uint64_t>(),
-		       j["keyframes"]["received"].get<uint64_t>(), j["keyframes"]["repaired"].get<uint64_t>(),
-		       j["keyframes"]["lost"].get<uint64_t>(), framesRendered_, framesHeld_, framesNoTexture_,
-		       j["malformed"].get<uint64_t>());
-		const std::string text = j.dump();
+		logStatsLine();
+		const std::string text = statsJson().dump();
 		for (auto &sink : sinks_)
 			sink->updateStats(text);
 		scheduleStats();

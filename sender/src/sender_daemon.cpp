@@ -11,16 +11,19 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "facewire/common/log.h"
+#include "facewire/common/log_rate_limiter.h"
 #include "facewire/common/quantization.h"
 #include "facewire/protocol/key_file.h"
 #include "facewire/protocol/replay_window.h"
 #include "facewire/protocol/secure_channel.h"
+#include "facewire/protocol/traffic_report.h"
 #include "facewire/protocol/sender_session.h"
 #include "facewire/protocol/transport/address.h"
 #include "facewire/protocol/transport/link.h"
 #include "facewire/sender/dlib_face_analyzer.h"
 #include "facewire/sender/file_frame_source.h"
 #include "facewire/sender/keyframe_pipeline.h"
+#include "facewire/sender/texture_encoder.h"
 
 namespace facewire::sender {
 
@@ -30,23 +33,10 @@ using Clock = std::chrono::steady_clock;
 namespace proto = facewire::protocol;
 namespace transport = facewire::protocol::transport;
 
-const char *typeName(uint8_t t)
+uint64_t wallMicrosNow()
 {
-	static const char *names[] = { "unknown", "session", "base_texture", "keyframe", "bye", "nack", "heartbeat", "request" };
-	return t < std::size(names) ? names[t] : "unknown";
-}
-
-nlohmann::json trafficJson(const proto::TrafficCounters &c)
-{
-	nlohmann::json j;
-	for (uint8_t t = 1; t <= proto::kMaxMessageType; ++t) {
-		const auto &b = c.byType[t];
-		if (b.datagrams)
-			j[typeName(t)] = { { "datagrams", b.datagrams }, { "bytes", b.bytes }, { "wire_bytes", b.wireBytes } };
-	}
-	const auto total = c.total();
-	j["total"] = { { "datagrams", total.datagrams }, { "bytes", total.bytes }, { "wire_bytes", total.wireBytes } };
-	return j;
+	return static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
+		std::chrono::system_clock::now().time_since_epoch()).count());
 }
 
 class SenderDaemon
@@ -54,7 +44,8 @@ class SenderDaemon
 public:
 	explicit SenderDaemon(const SenderDaemonConfig &config)
 		: config_(config), pipeline_(config.stream.selector, KeyframeMode::Interp),
-		  filter_(config.stream.filter), frameTimer_(io_), pollTimer_(io_), signals_(io_, SIGINT, SIGTERM)
+		  filter_(config.stream.filter), frameTimer_(io_), pollTimer_(io_), statsTimer_(io_),
+		  signals_(io_, SIGINT, SIGTERM)
 	{
 	}
 
@@ -73,6 +64,7 @@ private:
 	void onDatagram(transport::PeerId from, std::span<const uint8_t> bytes);
 	void finish(const char *why);
 	void writeStats();
+	void scheduleStats();
 
 	SenderDaemonConfig config_;
 	asio::io_context io_;
@@ -88,7 +80,12 @@ private:
 	proto::ReplayTracker replay_;
 	asio::steady_timer frameTimer_;
 	asio::steady_timer pollTimer_;
+	asio::steady_timer statsTimer_;
 	asio::signal_set signals_;
+	proto::TrafficCounters lastOut_, lastIn_;
+	int64_t lastFrames_ = 0, lastKeyframes_ = 0;
+	Clock::time_point lastStatsAt_ = Clock::now();
+	common::LogRateLimiter dropLog_;
 	int64_t frameIndex_ = 0;
 	Clock::time_point nextFrameAt_;
 	int64_t facesMissing_ = 0;
@@ -97,6 +94,10 @@ private:
 	bool finished_ = false;
 	int exitCode_ = kSenderExitOk;
 	uint64_t sealErrors_ = 0, openErrors_ = 0;
+	bool clockSlipped_ = false;
+	std::size_t textureBytes_ = 0;
+	cv::Size textureSize_;
+	int textureQuality_ = 0;
 };
 
 int SenderDaemon::setUp()
@@ -143,6 +144,14 @@ int SenderDaemon::setUp()
 
 	sessionConfig_.sessionId = proto::SecureChannel::randomSessionId();
 	sessionConfig_.redundancy = config_.redundancy;
+	sessionConfig_.adaptiveRedundancy = config_.adaptiveRedundancy;
+	/*
+	 * A unicast receiver that answers asks for SESSION when it needs it:
+	 * once one has, the repeats can be sparse. A multicast group may hold
+	 * receivers without a way back, who only have the repeats.
+	 */
+	if (dest->kind != transport::TransportKind::UdpMulticast)
+		sessionConfig_.sessionRepeatHandshaken = std::chrono::seconds(5);
 	sessionConfig_.maxKbps = config_.maxKbps;
 	sessionConfig_.ipHeaderSize = dest->isV6() ? transport::kUdpIpv6Overhead : transport::kUdpIpv4Overhead;
 	sessionConfig_.authenticatedLink = secure_.has_value();
@@ -195,17 +204,32 @@ void SenderDaemon::onDatagram(transport::PeerId from, std::span<const uint8_t> b
 {
 	if (!session_ || finished_)
 		return;
+	const proto::SenderStats before = session_->stats();
 	if (secure_) {
 		auto opened = secure_->open(bytes, replay_);
 		if (!opened) {
 			/* Forged, replayed or plain datagrams never reach the session. */
 			++openErrors_;
+			uint64_t held = 0;
+			if (dropLog_.allow(Clock::now(), held))
+				FW_LOG(Net, warn, "dropped a {}-byte datagram: {}{}", bytes.size(), proto::toString(opened.error()),
+				       held ? fmt::format(" ({} more dropped since the last such line)", held) : "");
 			return;
 		}
 		session_->onDatagram(from.value, *opened, now());
 	} else {
 		session_->onDatagram(from.value, bytes, now());
 	}
+	const proto::SenderStats &after = session_->stats();
+	const char *why = after.malformed != before.malformed       ? "malformed"
+			  : after.wrongSession != before.wrongSession ? "not for this session"
+			  : after.unexpected != before.unexpected     ? "a message type senders do not take"
+			  : after.refused != before.refused           ? "a request from a peer that has not proved it sees the stream"
+								      : nullptr;
+	uint64_t held = 0;
+	if (why && dropLog_.allow(Clock::now(), held))
+		FW_LOG(Net, warn, "dropped a datagram from a receiver: {}{}", why,
+		       held ? fmt::format(" ({} more dropped since the last such line)", held) : "");
 	sendAll(session_->poll(now()));
 	schedulePoll();
 }
@@ -239,6 +263,18 @@ void SenderDaemon::onFrameTick()
 	}
 
 	const int64_t f = frameIndex_++;
+	/*
+	 * A clip is read on its own clock, as a camera delivers: the frame's
+	 * capture time is when it was due, even if reading it came late.
+	 * Receivers time their display against it.
+	 */
+	const auto readAt = Clock::now();
+	const auto capturedAt = config_.realtime ? std::min(nextFrameAt_, readAt) : readAt;
+	session_->setCaptureClock(static_cast<uint32_t>(f),
+				  wallMicrosNow() - static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
+							    readAt - capturedAt).count()),
+				  clockSlipped_);
+	clockSlipped_ = false;
 	AnalysisResult r = analyzer_->analyze(frame.bgr);
 	common::FeatureVector smoothed = r.points;
 	if (r.faceFound) {
@@ -250,10 +286,17 @@ void SenderDaemon::onFrameTick()
 
 	if (r.faceFound && !session_->running()) {
 		/* The first face frame is the base texture (and the first keyframe). */
-		std::vector<uint8_t> jpeg;
-		cv::imencode(".jpg", frame.bgr, jpeg, { cv::IMWRITE_JPEG_QUALITY, config_.stream.textureQuality });
+		/* On a thin link the texture must arrive in seconds, not minutes: it gets a budget. */
+		const std::size_t budget = config_.textureBytes > 0 ? config_.textureBytes : textureBudget(config_.maxKbps);
+		EncodedTexture tex = encodeTexture(frame.bgr, config_.stream.textureQuality, budget);
+		if (tex.size != frame.bgr.size() || tex.quality != config_.stream.textureQuality)
+			FW_LOG(Proto, info, "base texture within {} bytes: {}x{} at quality {}", budget, tex.size.width,
+			       tex.size.height, tex.quality);
 		const proto::SessionParams params = sessionParams(config_.stream, frame.bgr.size(), source_->fps(), f);
-		auto started = session_->start(params, std::move(jpeg), now());
+		textureBytes_ = tex.jpeg.size();
+		textureSize_ = tex.size;
+		textureQuality_ = tex.quality;
+		auto started = session_->start(params, std::move(tex.jpeg), now());
 		if (!started) {
 			FW_LOG(Proto, error, "cannot start the session: {}", proto::toString(started.error()));
 			exitCode_ = kSenderExitFailed;
@@ -281,8 +324,12 @@ void SenderDaemon::onFrameTick()
 
 	/* On the clip's own clock: a late frame is read at once, never bunched later. */
 	nextFrameAt_ += std::chrono::microseconds(static_cast<int64_t>(1e6 / source_->fps()));
-	if (!config_.realtime || nextFrameAt_ < Clock::now())
-		nextFrameAt_ = std::max(nextFrameAt_, Clock::now() - std::chrono::milliseconds(100));
+	if (!config_.realtime || nextFrameAt_ < Clock::now()) {
+		/* More than 100 ms behind: the clip's clock moves on (receivers hear of it, for their latency). */
+		const auto floor = Clock::now() - std::chrono::milliseconds(100);
+		clockSlipped_ = clockSlipped_ || nextFrameAt_ < floor;
+		nextFrameAt_ = std::max(nextFrameAt_, floor);
+	}
 	frameTimer_.expires_at(config_.realtime ? nextFrameAt_ : Clock::now());
 	frameTimer_.async_wait([this](const std::error_code &ec) {
 		if (!ec)
@@ -308,6 +355,7 @@ void SenderDaemon::finish(const char *why)
 	finished_ = true;
 	frameTimer_.cancel();
 	pollTimer_.cancel();
+	statsTimer_.cancel();
 	signals_.cancel();
 	auto t = std::make_shared<asio::steady_timer>(io_, std::chrono::milliseconds(80));
 	t->async_wait([this, t](const std::error_code &) {
@@ -325,8 +373,15 @@ void SenderDaemon::writeStats()
 	j["frames"] = frameIndex_;
 	j["faces_missing"] = facesMissing_;
 	j["keyframes"] = keyframes_;
-	j["sent"] = trafficJson(s.sent);
-	j["received"] = trafficJson(s.received);
+	j["sent"] = proto::trafficJson(s.sent);
+	j["received"] = proto::trafficJson(s.received);
+	j["repairs_in_pass"] = s.repairsInPass;
+	j["redundancy"] = { { "now", s.redundancy }, { "most", config_.redundancy }, { "changes", s.redundancyChanges },
+			    { "reported_loss", s.reportedLoss } };
+	j["max_kbps"] = config_.maxKbps;
+	j["max_window_bytes"] = s.maxWindowBytes;
+	j["texture"] = { { "bytes", textureBytes_ }, { "width", textureSize_.width }, { "height", textureSize_.height },
+			 { "quality", textureQuality_ } };
 	j["malformed"] = s.malformed;
 	j["refused"] = s.refused;
 	j["repairs_sent"] = s.repairsSent;
@@ -339,6 +394,32 @@ void SenderDaemon::writeStats()
 		      { "wire_bytes_sent", link_->counters().wireBytesSent },
 		      { "send_errors", link_->counters().sendErrors } };
 	std::ofstream(config_.statsJson) << j.dump(2) << "\n";
+}
+
+void SenderDaemon::scheduleStats()
+{
+	if (config_.statsIntervalSeconds <= 0)
+		return;
+	statsTimer_.expires_after(std::chrono::milliseconds(static_cast<int64_t>(config_.statsIntervalSeconds * 1000)));
+	statsTimer_.async_wait([this](const std::error_code &ec) {
+		if (ec || finished_ || !session_)
+			return;
+		const auto &s = session_->stats();
+		const auto t = Clock::now();
+		const double secs = std::chrono::duration<double>(t - lastStatsAt_).count();
+		FW_LOG(Net, info, "stats: out {}; in {}; frames {:.1f}/s, keyframes {} (+{}), {} without a face; "
+				   "repairs {} (capped {}); keyframes dropped by the rate limit {}; peers {} ({} handshaken)",
+		       proto::formatTrafficRates(s.sent, lastOut_, secs), proto::formatTrafficRates(s.received, lastIn_, secs),
+		       secs > 0 ? static_cast<double>(frameIndex_ - lastFrames_) / secs : 0.0, keyframes_,
+		       keyframes_ - lastKeyframes_, facesMissing_, s.repairsSent, s.repairsCapped, s.keyframesDropped,
+		       s.peers, s.handshakenPeers);
+		lastOut_ = s.sent;
+		lastIn_ = s.received;
+		lastFrames_ = frameIndex_;
+		lastKeyframes_ = keyframes_;
+		lastStatsAt_ = t;
+		scheduleStats();
+	});
 }
 
 int SenderDaemon::run()
@@ -368,6 +449,7 @@ int SenderDaemon::run()
 		});
 	};
 	asio::post(io_, [waitLink] { (*waitLink)(250); });
+	scheduleStats();
 	io_.run();
 	*waitLink = nullptr;
 	writeStats();

@@ -1,5 +1,6 @@
 /* SPDX-License-Identifier: MIT */
 /* facewire-sender and facewire-receiver as separate processes on 127.0.0.1. */
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -183,7 +184,9 @@ PairRun runPair(const std::string &name, const std::string &listen, const std::s
 	rxArgs.insert(rxArgs.end(), rxExtra.begin(), rxExtra.end());
 	Process rx("facewire-receiver", rxArgs, (scratch() / (name + "-rx.log")).string());
 	std::this_thread::sleep_for(std::chrono::milliseconds(300));
-	std::vector<std::string> txArgs = { "--input", clip().string(), "--frames", std::to_string(kFrames), "--dest", dest };
+	std::vector<std::string> txArgs = { "--input", clip().string(), "--dest", dest };
+	if (std::find(txExtra.begin(), txExtra.end(), "--frames") == txExtra.end())
+		txArgs.insert(txArgs.end(), { "--frames", std::to_string(kFrames) });
 	txArgs.insert(txArgs.end(), txExtra.begin(), txExtra.end());
 	Process tx("facewire-sender", txArgs, (scratch() / (name + "-tx.log")).string());
 	r.senderCode = tx.wait(std::chrono::seconds(30));
@@ -194,6 +197,12 @@ PairRun runPair(const std::string &name, const std::string &listen, const std::s
 		r.rxStats = json::parse(in, nullptr, false);
 	}
 	return r;
+}
+
+json readJson(const fs::path &p)
+{
+	std::ifstream in(p);
+	return in ? json::parse(in, nullptr, false) : json();
 }
 
 #define REQUIRE_CLIP() \
@@ -213,6 +222,13 @@ TEST(Daemons, UdpLosslessEqualsTheOfflineReconstruction)
 	EXPECT_GT(meanPsnr(r.out, offline()), 50.0);
 	EXPECT_EQ(r.rxStats["keyframes"]["lost"].get<int>(), 0);
 	EXPECT_EQ(r.rxStats["frames"]["without_texture"].get<int>(), 0);
+	/* Capture at the sender to display here: at most the lookahead plus 40 ms (the target). */
+	const json &lat = r.rxStats["latency_ms"];
+	ASSERT_EQ(lat["frames"].get<int>(), kFrames) << lat.dump();
+	EXPECT_LE(lat["p50"].get<double>(), lat["lookahead_ms"].get<double>() + 40.0) << lat.dump();
+	EXPECT_LE(lat["p90"].get<double>(), lat["lookahead_ms"].get<double>() + 40.0) << lat.dump();
+	/* Frames are not shown before they can be: never ahead of the playout delay by more than a frame. */
+	EXPECT_GE(lat["p50"].get<double>(), lat["playout_delay_ms"].get<double>() - 34.0) << lat.dump();
 }
 
 TEST(Daemons, TcpLosslessEqualsTheOfflineReconstruction)
@@ -386,8 +402,9 @@ TEST(Daemons, ReceiverAndSenderRestartsRecover)
 		rxA.signal(SIGTERM);
 		EXPECT_EQ(rxA.wait(std::chrono::seconds(5)), 0);
 	}
+	const fs::path rxBStats = scratch() / "restart-b.json";
 	Process rxB("facewire-receiver", { "--listen", addr, "--sink", "y4m:" + second.string(), "--exit-after-bye",
-					  "--stats-interval", "0" },
+					  "--stats-interval", "0", "--stats-json", rxBStats.string() },
 		    (scratch() / "restart-b.log").string());
 	/* The sender restarts too, mid-stream (a crash: no BYE), with a new session id. */
 	std::this_thread::sleep_for(std::chrono::milliseconds(2500));
@@ -400,9 +417,49 @@ TEST(Daemons, ReceiverAndSenderRestartsRecover)
 	EXPECT_EQ(rxB.wait(std::chrono::seconds(10)), 0);
 	const Y4m a = readY4m(first), b = readY4m(second);
 	EXPECT_GT(a.frames.size(), 20u);
-	/* The new receiver was rendering soon after its start: of the ~2.5 s (75 frames) it had with
-	   the first sender, it loses ~1.5 s to the texture (NACKed after a stall) and the playout delay. */
-	EXPECT_GT(beforeSecondSender, 15u);
+	/* Of the ~2.5 s (75 frames) the new receiver had with the first sender, it lost under a second. */
+	EXPECT_GT(beforeSecondSender, 45u);
 	/* And after the sender's restart it followed the new session to its BYE. */
 	EXPECT_GE(b.frames.size(), beforeSecondSender + 45);
+
+	/*
+	 * Recovery within a second, both ways. The receiver restart: from its
+	 * own start (the stream was flowing) to its first reconstructed frame.
+	 * The sender restart: from the new session's first datagram to the
+	 * first frame reconstructed from it (the sender's own start-up, mostly
+	 * loading the landmark model, comes before that and is its own).
+	 */
+	const json stats = readJson(rxBStats);
+	ASSERT_TRUE(stats.contains("session_timings")) << stats.dump();
+	const json &t = stats["session_timings"];
+	ASSERT_EQ(t.size(), 2u) << t.dump();
+	ASSERT_FALSE(t[0]["first_frame_s"].is_null()) << t.dump();
+	EXPECT_LT(t[0]["first_frame_s"].get<double>(), 1.0) << t.dump();
+	ASSERT_FALSE(t[1]["first_frame_s"].is_null()) << t.dump();
+	EXPECT_LT(t[1]["first_frame_s"].get<double>() - t[1]["heard_s"].get<double>(), 1.0) << t.dump();
+}
+
+TEST(Daemons, SixteenKbitLinkTextureInSecondsKeyframesKeepFlowing)
+{
+	REQUIRE_CLIP();
+	const int port = freePort();
+	const std::string addr = "udp://127.0.0.1:" + std::to_string(port);
+	const fs::path txStats = scratch() / "k16-tx.json";
+	/* 10 s of input: the texture (sized to the link) comes over a few seconds, beside the keyframes. */
+	const PairRun r = runPair("k16", addr, addr, {}, { "--frames", "300", "--max-kbps", "16", "--stats-json", txStats.string() });
+	ASSERT_EQ(r.senderCode, 0);
+	ASSERT_EQ(r.receiverCode, 0);
+	const json tx = readJson(txStats);
+	ASSERT_TRUE(tx.contains("max_window_bytes")) << tx.dump();
+	/* Never over 16 kbit/s (2000 bytes in any second, UDP/IP headers counted). */
+	EXPECT_LE(tx["max_window_bytes"].get<int>(), 2000);
+	EXPECT_EQ(tx["keyframes_dropped"].get<int>(), 0);
+	EXPECT_LE(tx["texture"]["bytes"].get<int>(), 3000);
+	/* Every frame out, every keyframe in, the texture within a few seconds. */
+	EXPECT_EQ(static_cast<int>(r.out.frames.size()), tx["frames"].get<int>());
+	EXPECT_EQ(r.rxStats["keyframes"]["lost"].get<int>(), 0);
+	EXPECT_EQ(r.rxStats["keyframes"]["received"].get<int>(), tx["keyframes"].get<int>());
+	EXPECT_EQ(r.rxStats["frames"]["without_texture"].get<int>(), 0);
+	ASSERT_FALSE(r.rxStats["texture_ms"].is_null());
+	EXPECT_LT(r.rxStats["texture_ms"].get<double>(), 8000.0);
 }

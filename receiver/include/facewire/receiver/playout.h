@@ -58,6 +58,7 @@ public:
 
 	/* The next frame number due() will hand out; -1 before the first keyframe. */
 	int64_t nextFrame() const { return next_; }
+	double fps() const { return config_.fps; }
 
 private:
 	PlayoutTime dueTime(int64_t frame) const;

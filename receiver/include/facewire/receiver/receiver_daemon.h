@@ -15,13 +15,13 @@ struct ReceiverDaemonConfig {
 	std::string keyEnv;
 	std::string statsJson;
 	/* Playout delay = lookahead N / fps + this network allowance. */
-	double jitterMs = 120;
+	double jitterMs = 25;
 	/* Multicast receivers may have no way back to the sender. */
 	bool returnPath = true;
 	std::string mesh = "builtin";
 	std::string candidePath;
 	/* A stats line in the log this often; 0 = never. */
-	double statsIntervalSeconds = 5;
+	double statsIntervalSeconds = 10;
 };
 
 inline constexpr int kReceiverExitOk = 0;

@@ -2,6 +2,7 @@
 /* facewire-sender's work: read, analyse, select keyframes, send; one io_context thread. */
 #pragma once
 
+#include <cstddef>
 #include <string>
 
 #include "facewire/sender/stream_settings.h"
@@ -18,10 +19,16 @@ struct SenderDaemonConfig {
 	double maxKbps = 0;
 	/* Records per KEYFRAME datagram: the new keyframe and the ones before it. */
 	unsigned redundancy = 3;
+	/* Lower the redundancy to 2 while receivers report under 2% loss. */
+	bool adaptiveRedundancy = true;
+	/* Base texture budget in bytes; 0 = chosen from maxKbps (none when unlimited). */
+	std::size_t textureBytes = 0;
 	/* Pre-shared key for the encrypted mode: a file, or an environment variable's name. */
 	std::string keyFile;
 	std::string keyEnv;
 	std::string statsJson;
+	/* A stats line in the log this often; 0 = never. */
+	double statsIntervalSeconds = 10;
 	/* After the input ends, how long to keep answering repairs before BYE. */
 	double lingerSeconds = 0.5;
 	/* Read a clip at its own frame rate, as a camera delivers (false: as fast as analysis goes). */
