@@ -409,7 +409,9 @@ ReceiverPoll ReceiverSession::poll(SessionTime now)
 		wantIntra_ = false;
 	}
 
-	if (!texture_.complete() && now - lastNack_ >= config_.nackInterval) {
+	if (!texture_.complete() && now - std::max(lastNack_, lastNackCheck_) >= config_.nackInterval) {
+		/* Looked now, whether or not anything was due: the next look is nackInterval away. */
+		lastNackCheck_ = now;
 		bool exhausted = false;
 		if (auto n = dueNack(now, exhausted)) {
 			send(out, streamId_, Message{ std::move(*n) });
@@ -438,7 +440,7 @@ SessionTime ReceiverSession::nextWakeup() const
 	if (active_ && wantIntra_)
 		t = std::min(t, lastIntraRequest_ + config_.intraRequestInterval);
 	if (active_ && !texture_.complete())
-		t = std::min(t, lastNack_ + config_.nackInterval);
+		t = std::min(t, std::max(lastNack_, lastNackCheck_) + config_.nackInterval);
 	return t;
 }
 

@@ -381,10 +381,12 @@ void SenderSession::onLossReport(Peer &p, const Heartbeat &h, SessionTime now)
 		const uint32_t lost = h.lost > p.lastLost ? h.lost - p.lastLost : 0;
 		if (got + lost > 0) {
 			const double sample = static_cast<double>(lost) / static_cast<double>(got + lost);
-			p.loss = 0.7 * p.loss + 0.3 * sample;
+			p.loss = p.measured ? 0.7 * p.loss + 0.3 * sample : sample;
+			p.measured = true;
 		}
 	}
 	p.reported = true;
+	p.hasTexture = (h.state & kStateTextureComplete) != 0;
 	p.lastDatagrams = h.datagrams;
 	p.lastLost = h.lost;
 	adaptRedundancy(now);
@@ -394,15 +396,31 @@ void SenderSession::adaptRedundancy(SessionTime now)
 {
 	if (!config_.adaptiveRedundancy)
 		return;
-	bool any = false;
+	bool any = false, anyTexture = false;
 	double worst = 0;
 	for (const auto &[id, peer] : peers_)
-		if (peer.handshaken && peer.reported) {
+		if (peer.handshaken && peer.measured) {
 			any = true;
+			anyTexture = anyTexture || peer.hasTexture;
 			worst = std::max(worst, peer.loss);
 		}
 	stats_.reportedLoss = worst;
 	const unsigned most = config_.redundancy;
+	/*
+	 * Start-up on a clean link: while no receiver has the texture it shows
+	 * nothing, and the keyframes it gets now only come out late, once the
+	 * texture is in. One record each leaves the texture the most room; a
+	 * loss then costs a hold until an intra keyframe, in that backlog.
+	 */
+	if (any && !anyTexture && worst < kLowLoss) {
+		if (encoder_.redundancy() != 1) {
+			encoder_.setRedundancy(1);
+			stats_.redundancyChanges++;
+		}
+		lowLossSince_ = kNever;
+		stats_.redundancy = 1;
+		return;
+	}
 	/*
 	 * Never below 2: with one record a single loss breaks the predictive
 	 * chain until an intra keyframe comes, a visible hold; two records make

@@ -422,6 +422,25 @@ TEST(SessionLink, RedundancyFollowsTheReportedLoss)
 	EXPECT_GT(clean.sender.stats().reportedLoss, 0.05);
 	EXPECT_LT(clean.receiver.stats().keyframesLost - lostBefore, 12u);
 
+	/* Start-up: one record per datagram while the receiver still lacks the texture, then two. */
+	SenderConfig slow = senderConfig(0xada3);
+	slow.maxKbps = 24;
+	Link startup(slow, {}, {}, {}, 31);
+	ASSERT_TRUE(startup.sender.start(baseParams(), makeTexture(6000, 32), 0us).ok());
+	bool singleBeforeTexture = false;
+	for (SessionTime t = 0us; t < 12s; t += 1ms) {
+		if ((t.count() / 1000) % 200 == 0) {
+			ASSERT_TRUE(startup.sender.pushKeyframe(makeRecord(startup.nextFrame, startup.rng), t).ok());
+			startup.nextFrame += 3;
+		}
+		startup.step(t);
+		if (startup.texture.empty() && startup.sender.stats().redundancy == 1)
+			singleBeforeTexture = true;
+	}
+	EXPECT_TRUE(singleBeforeTexture);
+	ASSERT_FALSE(startup.texture.empty());
+	EXPECT_EQ(startup.sender.stats().redundancy, 2u);
+
 	/* Without a return path nothing is reported: it stays at the configured most. */
 	ReceiverConfig mute;
 	mute.returnPath = false;
@@ -439,6 +458,27 @@ TEST(SessionLink, RedundancyFollowsTheReportedLoss)
 	ASSERT_TRUE(pinned.sender.start(baseParams(), makeTexture(3000, 26), 0us).ok());
 	pinned.run(0us, 8s);
 	EXPECT_EQ(pinned.sender.stats().redundancy, 3u);
+}
+
+TEST(SessionLink, NextWakeupIsAheadAfterEveryPoll)
+{
+	/* A slow texture keeps both sides busy for seconds: their daemons must sleep, not spin. */
+	SenderConfig sc = senderConfig(0x51ee);
+	sc.maxKbps = 16;
+	Link link(sc, {}, {}, {}, 29);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 30), 0us).ok());
+	std::size_t wakeupsInPast = 0;
+	for (SessionTime t = 0us; t < 15s; t += 1ms) {
+		if ((t.count() / 1000) % 300 == 0) {
+			ASSERT_TRUE(link.sender.pushKeyframe(makeRecord(link.nextFrame, link.rng), t).ok());
+			link.nextFrame += 3;
+		}
+		link.step(t);
+		wakeupsInPast += link.receiver.nextWakeup() <= t;
+		wakeupsInPast += link.sender.nextWakeup() <= t;
+	}
+	EXPECT_EQ(wakeupsInPast, 0u);
+	EXPECT_FALSE(link.texture.empty());
 }
 
 TEST(SessionLink, NewSessionIdResetsReceiver)
@@ -548,10 +588,13 @@ TEST(SessionLink, RateNeverExceededKeyframesKeepFlowing)
 	EXPECT_GT(worst, 1500u); /* and the budget is used */
 	EXPECT_EQ(link.texture, tex);
 	ASSERT_TRUE(link.receiver.stats().textureTime.has_value());
-	/* 6000 bytes beside ~9 kbit/s of (noisy, redundant) keyframes: 12.25 s measured. */
+	/* 6000 bytes beside ~9 kbit/s of (noisy, redundant) keyframes; docs/protocol.md quotes these. */
 	EXPECT_LT(*link.receiver.stats().textureTime, 15s);
 	EXPECT_EQ(link.sender.stats().keyframesDropped, 0u);
 	EXPECT_LT(link.sender.stats().maxKeyframeDelay, 150ms);
+	RecordProperty("texture_ms", static_cast<int>(link.receiver.stats().textureTime->count() / 1000));
+	RecordProperty("busiest_second_bytes", static_cast<int>(worst));
+	RecordProperty("max_keyframe_delay_ms", static_cast<int>(link.sender.stats().maxKeyframeDelay.count() / 1000));
 	EXPECT_GE(link.records.size() + 2, link.pushed.size());
 	const auto &sent = link.sender.stats().sent;
 	EXPECT_EQ(sent[MessageType::Keyframe].wireBytes,

@@ -180,6 +180,7 @@ private:
 	SessionTime lastHeartbeat_{ INT64_MIN / 2 };
 	SessionTime lastSessionRequest_{ INT64_MIN / 2 };
 	SessionTime lastNack_{ INT64_MIN / 2 };
+	SessionTime lastNackCheck_{ INT64_MIN / 2 };
 	SessionTime lastTextureRequest_{ INT64_MIN / 2 };
 	SessionTime lastIntraRequest_{ INT64_MIN / 2 };
 };

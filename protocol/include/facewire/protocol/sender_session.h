@@ -27,7 +27,9 @@ struct SenderConfig {
 	/*
 	 * Fit the records per datagram to the loss handshaken receivers report
 	 * in their HEARTBEATs: 2 while every one reports under 2% loss, else
-	 * `redundancy`. Without reports (no return path) it stays at `redundancy`.
+	 * `redundancy`; 1 while none of them has the texture yet (and loss is
+	 * low), to give the texture room. Without reports (no return path) it
+	 * stays at `redundancy`.
 	 */
 	bool adaptiveRedundancy = true;
 	/* A lower redundancy is taken only after the loss stayed low this long; a higher one at once. */
@@ -147,6 +149,8 @@ private:
 		std::deque<uint16_t> repairQueue;
 		/* Loss from its HEARTBEATs: the counters of the last one, and a smoothed fraction. */
 		bool reported = false;
+		bool measured = false;	/* two reports: one interval's loss is known */
+		bool hasTexture = false;
 		uint32_t lastDatagrams = 0, lastLost = 0;
 		double loss = 0;
 	};
