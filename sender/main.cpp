@@ -3,7 +3,12 @@
 #include <CLI/CLI.hpp>
 #include <opencv2/core/utility.hpp>
 
+#include <cstdio>
+#include <regex>
+
 #include "facewire/common/log.h"
+#include "facewire/common/pixel_format_conversion.h"
+#include "facewire/sender/device_discovery.h"
 #include "facewire/sender/sender_daemon.h"
 
 using namespace facewire;
@@ -11,7 +16,9 @@ using namespace facewire;
 int main(int argc, char **argv)
 {
 	sender::SenderDaemonConfig cfg;
-	std::string thresholdMode = "px", logLevel = "info";
+	std::string thresholdMode = "px", logLevel = "info", cameraSize, cameraFormat;
+	double cameraFps = 0;
+	bool listDevices = false;
 
 	CLI::App app{ "facewire-sender: reads frames, finds the face's landmarks, selects keyframes and "
 		      "sends the base texture and keyframes to a facewire-receiver. Every option can also be "
@@ -19,8 +26,16 @@ int main(int argc, char **argv)
 	app.set_config("--config", "", "Read options from this TOML file");
 	/* A misspelt key in a config file is an error, not silently ignored. */
 	app.allow_config_extras(CLI::config_extras_mode::error);
-	app.add_option("--input,-i", cfg.input, "Clip, image sequence or image (read at its own frame rate)")->required();
-	app.add_option("--dest,-d", cfg.dest, "udp://host:port, udp://239.x.y.z:port (multicast) or tcp://host:port")->required();
+	app.add_option("--input,-i", cfg.input,
+		       "Clip, image sequence or image (read at its own frame rate), or a camera: v4l2:/dev/videoN, "
+		       "libcamera: (the first) or libcamera:ID");
+	app.add_option("--dest,-d", cfg.dest, "udp://host:port, udp://239.x.y.z:port (multicast) or tcp://host:port");
+	app.add_flag("--list-devices", listDevices, "List the V4L2 and libcamera cameras with their modes, and exit");
+	app.add_option("--camera-size", cameraSize, "Camera mode to ask for, WIDTHxHEIGHT (default 640x480; the closest is taken)");
+	app.add_option("--camera-fps", cameraFps, "Camera frame rate to ask for (default 30; the closest is taken)")
+		->check(CLI::Range(1.0, 240.0));
+	app.add_option("--camera-format", cameraFormat, "Camera pixel format: yuyv, nv12 or mjpeg (default: the camera's best)")
+		->check(CLI::IsMember({ "yuyv", "nv12", "mjpeg" }));
 	app.add_option("--frames,-n", cfg.maxFrames, "Stop after this many frames (0: all)")->check(CLI::NonNegativeNumber);
 	app.add_option("--max-kbps", cfg.maxKbps, "Link rate including UDP/IP headers (0: unlimited)")
 		->check(CLI::NonNegativeNumber)->capture_default_str();
@@ -57,6 +72,33 @@ int main(int argc, char **argv)
 		fmt::print(stderr, "facewire-sender: unknown log level '{}'\n", logLevel);
 		return sender::kSenderExitUsage;
 	}
+	if (listDevices) {
+		auto cameras = sender::listV4l2Cameras();
+		auto more = sender::listLibcameraCameras();
+		cameras.insert(cameras.end(), more.begin(), more.end());
+		std::fputs(sender::formatCameraList(cameras).c_str(), stdout);
+		return 0;
+	}
+	if (cfg.input.empty() || cfg.dest.empty()) {
+		fmt::print(stderr, "facewire-sender: --input and --dest are required (or --list-devices)\nRun with --help for more information.\n");
+		return sender::kSenderExitUsage;
+	}
+	if (!cameraSize.empty()) {
+		std::smatch m;
+		if (!std::regex_match(cameraSize, m, std::regex("([0-9]{2,5})x([0-9]{2,5})"))) {
+			fmt::print(stderr, "facewire-sender: --camera-size {}: expected WIDTHxHEIGHT, e.g. 640x480\n", cameraSize);
+			return sender::kSenderExitUsage;
+		}
+		cfg.camera.size = cv::Size(std::stoi(m[1]), std::stoi(m[2]));
+	}
+	if (cameraFps > 0)
+		cfg.camera.fps = cameraFps;
+	if (cameraFormat == "yuyv")
+		cfg.camera.pixelFormat = common::kFourccYuyv;
+	else if (cameraFormat == "nv12")
+		cfg.camera.pixelFormat = common::kFourccNv12;
+	else if (cameraFormat == "mjpeg")
+		cfg.camera.pixelFormat = common::kFourccMjpeg;
 	cfg.stream.selector.mode = thresholdMode == "px" ? common::ThresholdMode::Pixels : common::ThresholdMode::InterOcular;
 	cv::setNumThreads(1);
 	return sender::runSenderDaemon(cfg);

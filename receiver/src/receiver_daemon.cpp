@@ -63,6 +63,8 @@ private:
 	void sendAll(const std::vector<proto::Outgoing> &out);
 	void tick();
 	void scheduleTick();
+	/* Playout holds until the base texture is in, for up to kTextureWait. */
+	bool textureWait() const { return !recon_ && haveSession_ && Clock::now() - sessionStart_ < kTextureWait; }
 	void render(int64_t frame);
 	void maybeCreateReconstructor();
 	void stop(int code);
@@ -407,7 +409,7 @@ void ReceiverDaemon::tick()
 	 * (the frames come out late, in order, once it arrives) for up to
 	 * kTextureWait, and only then shows them grey, counted.
 	 */
-	const bool waitForTexture = !recon_ && haveSession_ && Clock::now() - sessionStart_ < kTextureWait;
+	const bool waitForTexture = textureWait();
 	/*
 	 * Nothing past the newest keyframe: the playout delay covers the
 	 * lookahead, so a frame past it waits only when keyframes were lost for
@@ -432,7 +434,14 @@ void ReceiverDaemon::scheduleTick()
 	if (stopped_)
 		return;
 	Clock::time_point wake = Clock::now() + std::chrono::milliseconds(100);
-	if (auto due = playout_.nextDue())
+	/*
+	 * A frame that is due but cannot go out yet (no texture, or past the
+	 * newest keyframe) waits for a datagram, which schedules a tick itself:
+	 * waking for it now would only spin.
+	 */
+	const int64_t horizon = track_.empty() ? -1 : track_.lastFrame();
+	const bool blocked = textureWait() || playout_.nextFrame() < 0 || playout_.nextFrame() > horizon;
+	if (auto due = playout_.nextDue(); due && !blocked)
 		wake = std::min(wake, *due);
 	const proto::SessionTime sw = session_->nextWakeup();
 	if (sw != proto::kNever)
@@ -449,6 +458,7 @@ nlohmann::json ReceiverDaemon::statsJson() const
 	const auto &s = session_->stats();
 	nlohmann::json j;
 	j["sessions"] = sessions_;
+	j["fps"] = haveSession_ ? nlohmann::json(playout_.fps()) : nlohmann::json(nullptr);
 	j["received"] = proto::trafficJson(s.received);
 	j["sent"] = proto::trafficJson(s.sent);
 	j["malformed"] = s.malformedTotal;

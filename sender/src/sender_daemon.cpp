@@ -20,9 +20,11 @@
 #include "facewire/protocol/sender_session.h"
 #include "facewire/protocol/transport/address.h"
 #include "facewire/protocol/transport/link.h"
+#include "facewire/sender/camera_source_factory.h"
 #include "facewire/sender/dlib_face_analyzer.h"
 #include "facewire/sender/file_frame_source.h"
 #include "facewire/sender/keyframe_pipeline.h"
+#include "facewire/sender/live_frame_source.h"
 #include "facewire/sender/texture_encoder.h"
 
 namespace facewire::sender {
@@ -32,6 +34,9 @@ namespace {
 using Clock = std::chrono::steady_clock;
 namespace proto = facewire::protocol;
 namespace transport = facewire::protocol::transport;
+
+/* Longest the sender stays after its input to finish the texture's first pass. */
+constexpr auto kTextureFinishLimit = std::chrono::seconds(30);
 
 uint64_t wallMicrosNow()
 {
@@ -63,6 +68,7 @@ private:
 	void schedulePoll();
 	void onDatagram(transport::PeerId from, std::span<const uint8_t> bytes);
 	void finish(const char *why);
+	void lingerAfterEnd();
 	void writeStats();
 	void scheduleStats();
 
@@ -70,6 +76,14 @@ private:
 	asio::io_context io_;
 	Clock::time_point start_ = Clock::now();
 	std::unique_ptr<FrameSource> source_;
+	/* The source when it is a camera (owned by source_), for its drop count. */
+	LiveFrameSource *live_ = nullptr;
+	/* Wall-clock time of the camera's timestamp 0, taken at its first frame. */
+	std::optional<uint64_t> cameraEpochMicros_;
+	uint64_t waits_ = 0;
+	std::optional<int64_t> lastAnalysed_, firstAnalysed_;
+	int64_t cameraDrops_ = 0;
+	common::LogRateLimiter waitLog_{ 1, std::chrono::seconds(5) };
 	std::unique_ptr<FaceAnalyzer> analyzer_;
 	KeyframePipeline pipeline_;
 	common::LandmarkFilter filter_;
@@ -91,6 +105,7 @@ private:
 	int64_t facesMissing_ = 0;
 	int64_t keyframes_ = 0;
 	bool ended_ = false;
+	Clock::time_point endedAt_;
 	bool finished_ = false;
 	int exitCode_ = kSenderExitOk;
 	uint64_t sealErrors_ = 0, openErrors_ = 0;
@@ -102,12 +117,23 @@ private:
 
 int SenderDaemon::setUp()
 {
-	auto source = openFileSource(config_.input);
-	if (!source) {
-		FW_LOG(Capture, error, "{}", source.error());
-		return kSenderExitInput;
+	if (isCameraSpec(config_.input)) {
+		auto camera = config_.openCamera ? config_.openCamera(config_.input, config_.camera)
+						 : openCameraSource(config_.input, config_.camera);
+		if (!camera) {
+			FW_LOG(Capture, error, "{}", camera.error());
+			return kSenderExitInput;
+		}
+		/* Opened first, to fail fast; it starts delivering once the rest is set up (below). */
+		source_ = std::move(*camera);
+	} else {
+		auto source = openFileSource(config_.input);
+		if (!source) {
+			FW_LOG(Capture, error, "{}", source.error());
+			return kSenderExitInput;
+		}
+		source_ = std::move(*source);
 	}
-	source_ = std::move(*source);
 
 	DlibAnalyzerConfig acfg;
 	acfg.modelPath = config_.stream.modelPath;
@@ -159,6 +185,20 @@ int SenderDaemon::setUp()
 	if (secure_)
 		sessionConfig_.fragmentSize = static_cast<uint16_t>(proto::kMaxSecureFragmentPayload);
 	session_.emplace(sessionConfig_);
+	if (isCameraSpec(config_.input)) {
+		/*
+		 * A camera does not wait for analysis: its frames go through a
+		 * latest-frame-wins mailbox, the oldest dropped when analysis falls
+		 * behind. The short wait keeps this thread answering the network.
+		 */
+		LiveFrameSource::Options lo;
+		lo.readTimeout = std::chrono::milliseconds(100);
+		auto live = std::make_unique<LiveFrameSource>(std::move(source_), lo);
+		live_ = live.get();
+		source_ = std::move(live);
+		FW_LOG(Capture, info, "{}: {}x{} at {:.2f} fps", source_->describe(), source_->size().width,
+		       source_->size().height, source_->fps());
+	}
 	FW_LOG(Net, info, "session {:08x} to {} ({}{})", sessionConfig_.sessionId, dest->toString(),
 	       secure_ ? "encrypted" : "plain",
 	       config_.maxKbps > 0 ? fmt::format(", {} kbit/s", config_.maxKbps) : std::string());
@@ -241,9 +281,24 @@ void SenderDaemon::onFrameTick()
 	Frame frame;
 	const bool done = config_.maxFrames > 0 && frameIndex_ >= config_.maxFrames;
 	const ReadStatus st = done ? ReadStatus::End : source_->read(frame);
+	if (st == ReadStatus::Waiting) {
+		/* A camera away (unplugged) or late: the session stays up (SESSION, heartbeats), we wait. */
+		++waits_;
+		uint64_t held = 0;
+		if (waitLog_.allow(Clock::now(), held))
+			FW_LOG(Capture, warn, "{}: {}; the session stays up meanwhile", source_->describe(), source_->lastError());
+		asio::post(io_, [this] { onFrameTick(); });
+		return;
+	}
 	if (st != ReadStatus::Ok) {
 		if (st == ReadStatus::Error)
 			FW_LOG(Capture, warn, "{}: {}", source_->describe(), source_->lastError());
+		if (live_) {
+			/* Done with the camera: release it, and stop counting what it delivers. */
+			cameraDrops_ = live_->droppedFrames();
+			live_ = nullptr;
+			source_.reset();
+		}
 		std::vector<Keyframe> keys;
 		pipeline_.finish(keys);
 		for (const auto &k : keys)
@@ -252,33 +307,46 @@ void SenderDaemon::onFrameTick()
 		keyframes_ += static_cast<int64_t>(keys.size());
 		sendAll(session_->poll(now()));
 		ended_ = true;
-		/* Keep answering repairs for a moment, then BYE. */
-		frameTimer_.expires_after(std::chrono::milliseconds(static_cast<int64_t>(config_.lingerSeconds * 1000)));
-		frameTimer_.async_wait([this](const std::error_code &ec) {
-			if (!ec)
-				finish("end of input");
-		});
+		endedAt_ = Clock::now();
+		lingerAfterEnd();
 		schedulePoll();
 		return;
 	}
 
-	const int64_t f = frameIndex_++;
 	/*
-	 * A clip is read on its own clock, as a camera delivers: the frame's
-	 * capture time is when it was due, even if reading it came late.
-	 * Receivers time their display against it.
+	 * A camera numbers its frames on its own clock (dropped ones leave
+	 * gaps) and stamps them; a clip's frames are numbered as read.
 	 */
-	const auto readAt = Clock::now();
-	const auto capturedAt = config_.realtime ? std::min(nextFrameAt_, readAt) : readAt;
-	session_->setCaptureClock(static_cast<uint32_t>(f),
-				  wallMicrosNow() - static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
-							    readAt - capturedAt).count()),
-				  clockSlipped_);
-	clockSlipped_ = false;
+	const int64_t f = live_ ? frame.index : frameIndex_;
+	++frameIndex_;
+	if (live_) {
+		const uint64_t stamp = static_cast<uint64_t>(std::llround(frame.timestampSec * 1e6));
+		if (!cameraEpochMicros_)
+			cameraEpochMicros_ = wallMicrosNow() - stamp;
+		session_->setCaptureClock(static_cast<uint32_t>(f), *cameraEpochMicros_ + stamp);
+	} else {
+		/*
+		 * A clip is read on its own clock, as a camera delivers: the frame's
+		 * capture time is when it was due, even if reading it came late.
+		 * Receivers time their display against it.
+		 */
+		const auto readAt = Clock::now();
+		const auto capturedAt = config_.realtime ? std::min(nextFrameAt_, readAt) : readAt;
+		session_->setCaptureClock(static_cast<uint32_t>(f),
+					  wallMicrosNow() - static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
+								    readAt - capturedAt).count()),
+					  clockSlipped_);
+		clockSlipped_ = false;
+	}
 	AnalysisResult r = analyzer_->analyze(frame.bgr);
 	common::FeatureVector smoothed = r.points;
+	/* The filter's time step: a camera's dropped frames make it longer. */
+	const double step = lastAnalysed_ && f > *lastAnalysed_ ? static_cast<double>(f - *lastAnalysed_) : 1.0;
+	lastAnalysed_ = f;
+	if (!firstAnalysed_)
+		firstAnalysed_ = f;
 	if (r.faceFound) {
-		smoothed = config_.stream.smooth ? filter_.filter(r.points, static_cast<float>(1.0 / source_->fps())) : r.points;
+		smoothed = config_.stream.smooth ? filter_.filter(r.points, static_cast<float>(step / source_->fps())) : r.points;
 	} else {
 		filter_.reset();
 		++facesMissing_;
@@ -322,6 +390,11 @@ void SenderDaemon::onFrameTick()
 		sendAll(session_->poll(now()));
 	schedulePoll();
 
+	if (live_) {
+		/* The camera sets the pace: the next read waits for its next frame. */
+		asio::post(io_, [this] { onFrameTick(); });
+		return;
+	}
 	/* On the clip's own clock: a late frame is read at once, never bunched later. */
 	nextFrameAt_ += std::chrono::microseconds(static_cast<int64_t>(1e6 / source_->fps()));
 	if (!config_.realtime || nextFrameAt_ < Clock::now()) {
@@ -334,6 +407,32 @@ void SenderDaemon::onFrameTick()
 	frameTimer_.async_wait([this](const std::error_code &ec) {
 		if (!ec)
 			onFrameTick();
+	});
+}
+
+/*
+ * After the input: a receiver without the base texture can show nothing, so
+ * on a thin link the first texture pass is finished first (up to
+ * kTextureFinishLimit), then repairs are answered for --linger, then BYE.
+ */
+void SenderDaemon::lingerAfterEnd()
+{
+	const bool passDone = !session_->running() || session_->stats().texturePasses > 0;
+	if (!passDone && Clock::now() - endedAt_ < kTextureFinishLimit) {
+		frameTimer_.expires_after(std::chrono::milliseconds(100));
+		frameTimer_.async_wait([this](const std::error_code &ec) {
+			if (!ec)
+				lingerAfterEnd();
+		});
+		return;
+	}
+	if (!passDone)
+		FW_LOG(Proto, warn, "the base texture's first pass did not finish within {} s of the input's end",
+		       std::chrono::duration_cast<std::chrono::seconds>(kTextureFinishLimit).count());
+	frameTimer_.expires_after(std::chrono::milliseconds(static_cast<int64_t>(config_.lingerSeconds * 1000)));
+	frameTimer_.async_wait([this](const std::error_code &ec) {
+		if (!ec)
+			finish("end of input");
 	});
 }
 
@@ -371,6 +470,11 @@ void SenderDaemon::writeStats()
 	nlohmann::json j;
 	j["session_id"] = fmt::format("{:08x}", sessionConfig_.sessionId);
 	j["frames"] = frameIndex_;
+	j["last_frame"] = lastAnalysed_ ? nlohmann::json(*lastAnalysed_) : nlohmann::json(nullptr);
+	/* A camera's frames that analysis was too slow for (the newest one always wins). */
+	j["frames_dropped"] = live_ ? live_->droppedFrames() : cameraDrops_;
+	j["first_frame"] = firstAnalysed_ ? nlohmann::json(*firstAnalysed_) : nlohmann::json(nullptr);
+	j["source_waits"] = waits_;
 	j["faces_missing"] = facesMissing_;
 	j["keyframes"] = keyframes_;
 	j["sent"] = proto::trafficJson(s.sent);
@@ -408,11 +512,12 @@ void SenderDaemon::scheduleStats()
 		const auto t = Clock::now();
 		const double secs = std::chrono::duration<double>(t - lastStatsAt_).count();
 		FW_LOG(Net, info, "stats: out {}; in {}; frames {:.1f}/s, keyframes {} (+{}), {} without a face; "
-				   "repairs {} (capped {}); keyframes dropped by the rate limit {}; peers {} ({} handshaken)",
+				   "repairs {} (capped {}); keyframes dropped by the rate limit {}; peers {} ({} handshaken){}",
 		       proto::formatTrafficRates(s.sent, lastOut_, secs), proto::formatTrafficRates(s.received, lastIn_, secs),
 		       secs > 0 ? static_cast<double>(frameIndex_ - lastFrames_) / secs : 0.0, keyframes_,
 		       keyframes_ - lastKeyframes_, facesMissing_, s.repairsSent, s.repairsCapped, s.keyframesDropped,
-		       s.peers, s.handshakenPeers);
+		       s.peers, s.handshakenPeers,
+		       live_ ? fmt::format("; camera frames dropped {}", live_->droppedFrames()) : std::string());
 		lastOut_ = s.sent;
 		lastIn_ = s.received;
 		lastFrames_ = frameIndex_;

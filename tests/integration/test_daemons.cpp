@@ -1,5 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 /* facewire-sender and facewire-receiver as separate processes on 127.0.0.1. */
+#include "daemon_harness.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -16,144 +18,14 @@
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <nlohmann/json.hpp>
-#include <spawn.h>
 #include <sys/socket.h>
-#include <fcntl.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
-
-extern char **environ;
-
-namespace fs = std::filesystem;
-using nlohmann::json;
 
 namespace {
 
-const fs::path kBin = FACEWIRE_BIN_DIR;
-const fs::path kShared = FACEWIRE_SHARED_DIR;
-constexpr int kFrames = 60;
+using namespace facewire_test;
 
-fs::path scratch()
-{
-	static const fs::path dir = [] {
-		char tmpl[] = "/tmp/facewire-daemons-XXXXXX";
-		return fs::path(mkdtemp(tmpl));
-	}();
-	return dir;
-}
-
-/* A child process with its stderr in a file; killed if still running at destruction. */
-class Process
-{
-public:
-	Process(const std::string &tool, std::vector<std::string> args, const std::string &log)
-	{
-		args.insert(args.begin(), (kBin / tool).string());
-		std::vector<char *> argv;
-		for (auto &a : args)
-			argv.push_back(a.data());
-		argv.push_back(nullptr);
-		posix_spawn_file_actions_t fa;
-		posix_spawn_file_actions_init(&fa);
-		posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-		posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
-		if (posix_spawn(&pid_, argv[0], &fa, nullptr, argv.data(), environ) != 0)
-			pid_ = -1;
-		posix_spawn_file_actions_destroy(&fa);
-	}
-	~Process()
-	{
-		if (pid_ > 0 && !exited_) {
-			kill(pid_, SIGKILL);
-			waitpid(pid_, nullptr, 0);
-		}
-	}
-	/* The exit code, or -1 when it did not exit within the time (it is then killed). */
-	int wait(std::chrono::seconds limit)
-	{
-		const auto end = std::chrono::steady_clock::now() + limit;
-		while (std::chrono::steady_clock::now() < end) {
-			int status = 0;
-			if (waitpid(pid_, &status, WNOHANG) == pid_) {
-				exited_ = true;
-				return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-			}
-			std::this_thread::sleep_for(std::chrono::milliseconds(20));
-		}
-		return -1;
-	}
-	void signal(int sig) { kill(pid_, sig); }
-
-private:
-	pid_t pid_ = -1;
-	bool exited_ = false;
-};
-
-int freePort()
-{
-	static int next = 46000 + getpid() % 1000;
-	return next++;
-}
-
-/* I420 frames of a YUV4MPEG2 file. */
-struct Y4m {
-	int width = 0, height = 0;
-	std::vector<std::vector<uint8_t>> frames;
-};
-
-Y4m readY4m(const fs::path &p)
-{
-	Y4m y;
-	std::ifstream in(p, std::ios::binary);
-	std::string header;
-	std::getline(in, header);
-	std::sscanf(header.c_str(), "YUV4MPEG2 W%d H%d", &y.width, &y.height);
-	const std::size_t size = static_cast<std::size_t>(y.width) * y.height * 3 / 2;
-	std::string tag;
-	while (std::getline(in, tag) && tag.rfind("FRAME", 0) == 0) {
-		std::vector<uint8_t> f(size);
-		if (!in.read(reinterpret_cast<char *>(f.data()), static_cast<std::streamsize>(size)))
-			break;
-		y.frames.push_back(std::move(f));
-	}
-	return y;
-}
-
-double psnr(const std::vector<uint8_t> &a, const std::vector<uint8_t> &b)
-{
-	double se = 0;
-	for (std::size_t i = 0; i < a.size(); ++i)
-		se += (a[i] - b[i]) * (a[i] - b[i]);
-	const double mse = se / static_cast<double>(a.size());
-	return mse == 0 ? 100.0 : 10 * std::log10(255.0 * 255.0 / mse);
-}
-
-double meanPsnr(const Y4m &a, const Y4m &b)
-{
-	double sum = 0;
-	const std::size_t n = std::min(a.frames.size(), b.frames.size());
-	for (std::size_t i = 0; i < n; ++i)
-		sum += psnr(a.frames[i], b.frames[i]);
-	return n ? sum / static_cast<double>(n) : 0;
-}
-
-/* The clip every run uses: a shared one, else the generated astronaut clip. */
-fs::path clip()
-{
-	static const fs::path c = [] {
-		const fs::path shared = kShared / "clips/talk_d3.mp4";
-		if (fs::exists(shared))
-			return shared;
-		const fs::path demo = scratch() / "astronaut.mp4";
-		const std::string cmd = (kBin / "facewire-make-demo").string() + " --frames " + std::to_string(kFrames) +
-					" --out " + demo.string() + " >/dev/null 2>&1";
-		return std::system(cmd.c_str()) == 0 ? demo : fs::path();
-	}();
-	return c;
-}
-
-/* The offline reconstruction of the same frames: what a lossless link must give. */
 const Y4m &offline()
 {
 	static const Y4m y = [] {
@@ -198,16 +70,6 @@ PairRun runPair(const std::string &name, const std::string &listen, const std::s
 	}
 	return r;
 }
-
-json readJson(const fs::path &p)
-{
-	std::ifstream in(p);
-	return in ? json::parse(in, nullptr, false) : json();
-}
-
-#define REQUIRE_CLIP() \
-	if (clip().empty()) \
-		GTEST_SKIP() << "no clip: neither ../shared nor facewire-make-demo"
 
 } /* namespace */
 
@@ -343,6 +205,25 @@ TEST(Daemons, BadArgumentsAreClearErrors)
 	EXPECT_EQ(code("facewire-sender", { "--input", "x" }), 2);
 	EXPECT_EQ(code("facewire-receiver", { "--listen", "udp://127.0.0.1:1", "--bogus" }), 2);
 	EXPECT_EQ(code("facewire-sender", { "--input", "/nonexistent.mp4", "--dest", "udp://127.0.0.1:9" }), 3);
+	/* Cameras: a missing device, a node that is no camera, and a malformed mode are clear errors. */
+	EXPECT_EQ(code("facewire-sender", { "--input", "v4l2:/dev/video-none", "--dest", "udp://127.0.0.1:9" }), 3);
+	EXPECT_EQ(code("facewire-sender", { "--input", "v4l2:/dev/null", "--dest", "udp://127.0.0.1:9" }), 3);
+	EXPECT_EQ(code("facewire-sender", { "--input", "v4l2:/dev/video0", "--dest", "udp://127.0.0.1:9", "--camera-size", "big" }), 2);
+	EXPECT_EQ(code("facewire-sender", { "--input", "v4l2:/dev/video0", "--dest", "udp://127.0.0.1:9", "--camera-format", "rgb" }), 2);
+	{
+		const fs::path log = scratch() / "list.log", out = scratch() / "list.out";
+		Process list("facewire-sender", { "--list-devices" }, log.string(), out.string());
+		EXPECT_EQ(list.wait(std::chrono::seconds(20)), 0);
+		std::ifstream in(out);
+		const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+		bool anyVideo = false;
+		for (const auto &e : fs::directory_iterator("/dev"))
+			anyVideo = anyVideo || e.path().filename().string().rfind("video", 0) == 0;
+		if (!anyVideo)
+			EXPECT_NE(text.find("no cameras found"), std::string::npos) << text;
+		else
+			EXPECT_FALSE(text.empty());
+	}
 	EXPECT_EQ(code("facewire-receiver", { "--listen", "udp://nohost", }), 4);
 	EXPECT_EQ(code("facewire-receiver", { "--listen", "udp://127.0.0.1:9", "--sink", "bogus:x" }), 3);
 	const fs::path open = scratch() / "openkey";

@@ -3,14 +3,26 @@
 #pragma once
 
 #include <cstddef>
+#include <functional>
+#include <memory>
 #include <string>
 
+#include "facewire/common/result.h"
+
+#include "facewire/sender/camera_request.h"
+#include "facewire/sender/frame_source.h"
 #include "facewire/sender/stream_settings.h"
 
 namespace facewire::sender {
 
 struct SenderDaemonConfig {
+	/* A clip, image sequence or image; or a camera: v4l2:/dev/videoN, libcamera: or libcamera:ID. */
 	std::string input;
+	/* The mode asked of a camera (the closest one it has is taken). */
+	CameraRequest camera;
+	/* Opens an input that isCameraSpec() names; unset: openCameraSource (tests give an emulated camera). */
+	std::function<common::Result<std::unique_ptr<FrameSource>, std::string>(const std::string &, const CameraRequest &)>
+		openCamera;
 	std::string dest;
 	/* Stop after this many frames (0: the whole input). */
 	int64_t maxFrames = 0;
