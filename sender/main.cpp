@@ -39,7 +39,7 @@ int main(int argc, char **argv)
 	app.add_option("--frames,-n", cfg.maxFrames, "Stop after this many frames (0: all)")->check(CLI::NonNegativeNumber);
 	app.add_option("--max-kbps", cfg.maxKbps, "Link rate including UDP/IP headers (0: unlimited)")
 		->check(CLI::NonNegativeNumber)->capture_default_str();
-	app.add_option("--redundancy", cfg.redundancy, "Keyframe records per datagram (new + previous)")
+	app.add_option("--redundancy", cfg.redundancy, "The most keyframe records per datagram (the new one and those before it)")
 		->check(CLI::Range(1, 8))->capture_default_str();
 	app.add_flag("!--fixed-redundancy", cfg.adaptiveRedundancy,
 		     "Always send --redundancy records (default: 2 while receivers report under 2% loss)");
@@ -59,7 +59,7 @@ int main(int argc, char **argv)
 	app.add_flag("!--no-smooth", cfg.stream.smooth, "Send the detector's raw landmarks");
 	app.add_flag("--smooth-selection-only", cfg.stream.smoothSelectionOnly, "Smooth only what the selector sees");
 	app.add_option("--model", cfg.stream.modelPath, "dlib 68-point shape predictor")->capture_default_str();
-	app.add_option("--linger", cfg.lingerSeconds, "Seconds to answer repairs after the input ends, before BYE")
+	app.add_option("--linger", cfg.lingerSeconds, "Seconds to answer repairs after the input ends (and the texture's first pass is out), before BYE")
 		->check(CLI::Range(0.0, 60.0))->capture_default_str();
 	app.add_flag("!--no-realtime", cfg.realtime, "Read a clip as fast as analysis goes, not at its frame rate");
 	app.add_option("--log-level", logLevel, "trace, debug, info, warn, error, off")->capture_default_str();
