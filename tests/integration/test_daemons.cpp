@@ -39,6 +39,19 @@ const Y4m &offline()
 	return y;
 }
 
+/* The clip's own first frames, as the y4m sinks write them (I420), to score against. */
+const Y4m &input()
+{
+	static const Y4m y = [] {
+		const fs::path out = scratch() / "input.y4m";
+		const std::string cmd = "ffmpeg -loglevel error -y -i " + clip().string() + " -frames:v " +
+					std::to_string(kFrames) + " -pix_fmt yuv420p -f yuv4mpegpipe " + out.string();
+		EXPECT_EQ(std::system(cmd.c_str()), 0);
+		return readY4m(out);
+	}();
+	return y;
+}
+
 struct PairRun {
 	int senderCode = -1, receiverCode = -1;
 	Y4m out;
@@ -135,8 +148,15 @@ TEST(Daemons, TenPercentLossThroughTheRelayLosesNoFrame)
 	ASSERT_EQ(r.receiverCode, 0) << "receiver did not finish (BYE lost three times?)";
 	ASSERT_EQ(r.out.frames.size(), offline().frames.size());
 	EXPECT_EQ(r.rxStats["frames"]["without_texture"].get<int>(), 0);
-	/* Redundancy carries lost keyframes: the output stays close to the lossless one. */
+	/* Redundancy carries lost keyframes: the output stays close to the lossless one ... */
 	EXPECT_GT(meanPsnr(r.out, offline()), 35.0);
+	/* ... and against the input it is within 1 dB of what the lossless run gets. */
+	const Y4m &in = input();
+	ASSERT_EQ(in.frames.size(), offline().frames.size());
+	const double lossless = meanPsnr(offline(), in), lossy = meanPsnr(r.out, in);
+	EXPECT_GE(lossy, lossless - 1.0) << "lossless " << lossless << " dB, 10% loss " << lossy << " dB";
+	RecordProperty("psnr_lossless_db", std::to_string(lossless));
+	RecordProperty("psnr_loss10_db", std::to_string(lossy));
 }
 
 TEST(Daemons, GarbageAtTheReceiverPortIsCountedNotFatal)
