@@ -253,16 +253,9 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 			if (auto k = encode(Message{ *baseKeyframe_ }, id); k && priorityFits(k->bytes.size() + hdr, now))
 				emit(out, std::move(*k), now);
 		/* ... and the capture clock, rather than wait up to clockReportInterval for it. */
-		if (clockTime_ != 0) {
-			Heartbeat h;
-			h.role = PeerRole::Sender;
-			h.lastFrame = lastFrame_;
-			h.datagrams = sequence_;
-			h.clockFrame = clockFrame_;
-			h.clockTime = clockTime_;
-			if (auto c = encode(Message{ h }, id); c && priorityFits(c->bytes.size() + hdr, now))
+		if (clockTime_ != 0)
+			if (auto c = encode(Message{ heartbeat() }, id); c && priorityFits(c->bytes.size() + hdr, now))
 				emit(out, std::move(*c), now);
-		}
 	}
 
 	/* Repairs before the stream pass: somebody is waiting for them. */
@@ -312,13 +305,7 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 			      (now - lastClockReport_ >= config_.clockReportInterval ||
 			       (clockSlipped_ && now - lastClockReport_ >= config_.clockSlipInterval));
 	if (silent || clockDue) {
-		Heartbeat h;
-		h.role = PeerRole::Sender;
-		h.lastFrame = lastFrame_;
-		h.datagrams = sequence_;
-		h.clockFrame = clockFrame_;
-		h.clockTime = clockTime_;
-		auto o = encode(Message{ h }, std::nullopt);
+		auto o = encode(Message{ heartbeat() }, std::nullopt);
 		if (o && priorityFits(o->bytes.size() + hdr, now)) {
 			emit(out, std::move(*o), now);
 			if (clockTime_ != 0) {
@@ -444,6 +431,18 @@ void SenderSession::adaptRedundancy(SessionTime now)
 		}
 	}
 	stats_.redundancy = encoder_.redundancy();
+}
+
+/* A sender HEARTBEAT: liveness, and the capture clock once there is one. */
+Heartbeat SenderSession::heartbeat() const
+{
+	Heartbeat h;
+	h.role = PeerRole::Sender;
+	h.lastFrame = lastFrame_;
+	h.datagrams = sequence_;
+	h.clockFrame = clockFrame_;
+	h.clockTime = clockTime_;
+	return h;
 }
 
 void SenderSession::setCaptureClock(uint32_t frame, uint64_t wallMicros, bool slipped)

@@ -12,6 +12,8 @@
 
 #include <fmt/format.h>
 
+#include "facewire/common/pixel_format_conversion.h"
+
 #include "fd_write.h"
 
 namespace facewire::receiver {
@@ -84,7 +86,7 @@ public:
 				return common::unexpected(fmt::format("{}: busy: another process is streaming ({})",
 								      path_, std::strerror(err)));
 			return common::unexpected(fmt::format("{}: format {} {}x{} refused (VIDIOC_S_FMT: {})", path_,
-							      fourccName(wanted.pixelFormat), wanted.width,
+							      common::fourccName(wanted.pixelFormat), wanted.width,
 							      wanted.height, std::strerror(err)));
 		}
 		v4l2_format g = {};
@@ -133,14 +135,5 @@ std::unique_ptr<V4l2Device> createV4l2Device()
 	return std::make_unique<V4l2DeviceNode>();
 }
 
-std::string fourccName(uint32_t fourcc)
-{
-	std::string s(4, ' ');
-	for (int i = 0; i < 4; ++i) {
-		const char c = static_cast<char>((fourcc >> (8 * i)) & 0xff);
-		s[static_cast<std::size_t>(i)] = (c >= 32 && c < 127) ? c : '?';
-	}
-	return s;
-}
 
 } /* namespace facewire::receiver */

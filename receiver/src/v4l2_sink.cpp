@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "facewire/common/log.h"
+#include "facewire/common/pixel_format_conversion.h"
 
 namespace facewire::receiver {
 
@@ -67,7 +68,7 @@ std::string V4l2Sink::open(cv::Size size, double fps)
 		}
 		if (got->pixelFormat != V4L2_PIX_FMT_YUV420 && got->pixelFormat != V4L2_PIX_FMT_YUYV) {
 			why += fmt::format("{}asked {}, driver chose {}", why.empty() ? "" : "; ",
-					   fourccName(pf), fourccName(got->pixelFormat));
+					   common::fourccName(pf), common::fourccName(got->pixelFormat));
 			continue;
 		}
 		if (got->width <= 0 || got->height <= 0 || (got->width & 1) || (got->height & 1)) {
@@ -97,7 +98,7 @@ std::string V4l2Sink::open(cv::Size size, double fps)
 		FW_LOG(Sink, info, "v4l2:{}: device takes {}x{}, frames of {}x{} are resized", path_,
 		       outSize_.width, outSize_.height, size.width, size.height);
 	FW_LOG(Sink, info, "v4l2:{}: {} {}x{}, {} bytes per frame", device_->describe(),
-	       fourccName(format_.pixelFormat), format_.width, format_.height, format_.sizeImage);
+	       common::fourccName(format_.pixelFormat), format_.width, format_.height, format_.sizeImage);
 	return {};
 }
 

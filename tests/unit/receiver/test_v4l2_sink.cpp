@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "facewire/common/pixel_format_conversion.h"
 #include "facewire/receiver/v4l2_device.h"
 #include "facewire/receiver/v4l2_sink.h"
 
@@ -56,7 +57,7 @@ public:
 		V4l2Format f = w;
 		if (!b_.accepted.count(w.pixelFormat)) {
 			if (!b_.substitute)
-				return common::unexpected("format " + fourccName(w.pixelFormat) + " refused (Invalid argument)");
+				return common::unexpected("format " + common::fourccName(w.pixelFormat) + " refused (Invalid argument)");
 			f.pixelFormat = b_.substitute;
 		}
 		f.width = std::min(w.width, b_.maxWidth) / b_.align * b_.align;

@@ -169,6 +169,7 @@ private:
 	void expirePeers(SessionTime now);
 	void queueRepair(Peer &p, uint16_t index, SessionTime now);
 	void onLossReport(Peer &p, const Heartbeat &h, SessionTime now);
+	Heartbeat heartbeat() const;
 	void adaptRedundancy(SessionTime now);
 
 	SenderConfig config_;

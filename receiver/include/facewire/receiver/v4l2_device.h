@@ -47,7 +47,4 @@ public:
 /* The real device over <linux/videodev2.h> ioctls. */
 std::unique_ptr<V4l2Device> createV4l2Device();
 
-/* "YU12" for a fourcc. */
-std::string fourccName(uint32_t fourcc);
-
 } /* namespace facewire::receiver */
