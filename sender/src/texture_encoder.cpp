@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <utility>
 
 #include <opencv2/imgcodecs.hpp>
@@ -13,16 +14,17 @@ namespace facewire::sender {
 
 namespace {
 
-struct Rung {
-	double scale;
-	int quality;
-};
-
-/* Quality first while the face stays sharp, then size; ordered by falling byte count. */
-constexpr Rung kLadder[] = {
-	{ 1.0, 70 }, { 1.0, 55 }, { 1.0, 40 }, { 0.75, 55 }, { 0.75, 40 }, { 0.5, 60 },
-	{ 0.5, 45 }, { 0.5, 30 }, { 0.375, 40 }, { 0.25, 40 }, { 0.25, 25 },
-};
+/*
+ * Sizes tried, largest first. At a fixed byte count a larger picture at a
+ * modest quality maps better than a smaller sharp one, down to about
+ * quality 30 where JPEG's blocks start to cost more than the scaling
+ * (talk_d3's first frame at 3000 bytes: 192 px at q30, 33.2 dB after
+ * scaling back up; 160 px at q40, 33.1; 128 px at q60, 33.0).
+ */
+constexpr double kScales[] = { 1.0, 0.75, 0.625, 0.5, 0.4375, 0.375, 0.3125, 0.25 };
+constexpr int kLowestGoodQuality = 30;
+/* When nothing fits at kLowestGoodQuality: the smallest size at this quality, whatever it weighs. */
+constexpr int kLastResortQuality = 10;
 
 EncodedTexture encodeAt(const cv::Mat &bgr, double scale, int quality)
 {
@@ -53,14 +55,27 @@ EncodedTexture encodeTexture(const cv::Mat &bgr, int quality, std::size_t budget
 	EncodedTexture t = encodeAt(bgr, 1.0, quality);
 	if (budgetBytes == 0 || t.jpeg.size() <= budgetBytes)
 		return t;
-	for (const Rung &r : kLadder) {
-		if (r.scale == 1.0 && r.quality >= quality)
+	const int floor = std::min(quality, kLowestGoodQuality);
+	for (double scale : kScales) {
+		EncodedTexture low = encodeAt(bgr, scale, floor);
+		if (low.jpeg.size() > budgetBytes)
 			continue;
-		t = encodeAt(bgr, r.scale, r.quality);
-		if (t.jpeg.size() <= budgetBytes)
-			return t;
+		/* The largest size that fits at a good quality: now the best quality at that size. */
+		int lo = floor, hi = scale == 1.0 ? quality - 1 : quality;
+		EncodedTexture best = std::move(low);
+		while (lo < hi) {
+			const int mid = (lo + hi + 1) / 2;
+			EncodedTexture e = encodeAt(bgr, scale, mid);
+			if (e.jpeg.size() <= budgetBytes) {
+				best = std::move(e);
+				lo = mid;
+			} else {
+				hi = mid - 1;
+			}
+		}
+		return best;
 	}
-	return t;
+	return encodeAt(bgr, kScales[std::size(kScales) - 1], std::min(quality, kLastResortQuality));
 }
 
 } /* namespace facewire::sender */

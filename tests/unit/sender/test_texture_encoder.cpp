@@ -52,6 +52,8 @@ TEST(TextureEncoder, FitsShrinkingBudgetsWithSmallerPictures)
 	for (std::size_t budget : { full / 2, full / 4, full / 8, full / 16 }) {
 		const EncodedTexture t = encodeTexture(img, 85, budget);
 		EXPECT_LE(t.jpeg.size(), budget) << budget;
+		/* The largest picture that fits at a good quality, not a small sharp one. */
+		EXPECT_GE(t.quality, 30) << budget;
 		/* Same shape, never larger than the frame, and it decodes. */
 		EXPECT_EQ(t.size.width * img.rows, t.size.height * img.cols);
 		EXPECT_LE(t.size.area(), lastArea);

@@ -24,10 +24,12 @@ struct EncodedTexture {
 std::size_t textureBudget(double maxKbps, double seconds = 3.0);
 
 /*
- * The frame at `quality` when that fits budgetBytes (0 = no budget), else
- * the first of a fixed ladder that fits: lower qualities at full size down
- * to 40, then 3/4, 1/2, 3/8 and 1/4 of the size (a blurred face maps better
- * than a blocky one). The last rung is taken if nothing fits.
+ * The frame at `quality` when that fits budgetBytes (0 = no budget). Else
+ * the largest of a fixed set of sizes (the whole frame down to a quarter)
+ * that fits at quality 30, at the best quality that still fits (binary
+ * search, at most `quality`); if nothing fits, a quarter of the size at
+ * quality 10, whatever it weighs. Same aspect ratio always: receivers scale
+ * it up.
  */
 EncodedTexture encodeTexture(const cv::Mat &bgr, int quality, std::size_t budgetBytes);
 
