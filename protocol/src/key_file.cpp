@@ -2,6 +2,7 @@
 /* Loading the pre-shared key: formats, file permissions, environment. */
 #include "facewire/protocol/key_file.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 #include <cstdio>
@@ -42,30 +43,35 @@ std::span<const uint8_t> stripNewline(std::span<const uint8_t> s)
 	return s;
 }
 
+/* Whether c is a hex digit, without a branch on which digit it is (as sodium_hex2bin). */
+bool isHexDigit(uint8_t c)
+{
+	const unsigned num = c ^ 48u;
+	const unsigned num0 = (num - 10u) >> 8;
+	const unsigned alpha = (c & ~32u) - 55u;
+	const unsigned alpha0 = ((alpha - 10u) ^ (alpha - 16u)) >> 8;
+	return ((num0 | alpha0) & 1u) != 0;
+}
+
 Result<Key, std::string> parseHexKey(std::span<const uint8_t> text)
 {
 	text = stripNewline(text);
 	if (text.size() != kHexKeySize)
 		return unexpected("a key must be 32 raw bytes or 64 hex digits, got " +
 				  std::to_string(text.size()) + " bytes");
+	(void)sodiumReady();
 	SecretBuffer<kKeySize> bin;
-	for (std::size_t i = 0; i < kKeySize; i++) {
-		unsigned v = 0;
-		for (std::size_t j = 0; j < 2; j++) {
-			const uint8_t c = text[2 * i + j];
-			unsigned d;
-			if (c >= '0' && c <= '9')
-				d = c - '0';
-			else if (c >= 'a' && c <= 'f')
-				d = c - 'a' + 10;
-			else if (c >= 'A' && c <= 'F')
-				d = c - 'A' + 10;
-			else
-				return unexpected("a hex key has a non-hex character at offset " +
-							  std::to_string(2 * i + j));
-			v = (v << 4) | d;
-		}
-		bin.bytes[i] = static_cast<uint8_t>(v);
+	std::size_t binSize = 0;
+	const char *end = nullptr;
+	const char *hex = reinterpret_cast<const char *>(text.data());
+	/* Constant time in the digits: no branch or table lookup on a secret one. */
+	if (sodium_hex2bin(bin.bytes, kKeySize, hex, text.size(), nullptr, &binSize, &end) != 0 ||
+	    binSize != kKeySize || end != hex + text.size()) {
+		/* Where the first non-digit is: that it is not a digit is the only branch. */
+		std::size_t at = 0;
+		while (at < text.size() && isHexDigit(text[at]))
+			at++;
+		return unexpected("a hex key has a non-hex character at offset " + std::to_string(at));
 	}
 	return Key(std::span<const uint8_t, kKeySize>(bin.bytes, kKeySize));
 }
@@ -115,9 +121,17 @@ Result<Key, std::string> parseKey(std::span<const uint8_t> contents)
 
 Result<Key, std::string> loadKeyFile(const std::string &path)
 {
-	const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NOCTTY);
+	/*
+	 * O_NONBLOCK: a FIFO or device given as the key file must not block the
+	 * open; it is refused by the fstat below. O_NOFOLLOW: a symbolic link is
+	 * refused, so the file checked is the file named.
+	 */
+	const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_NOFOLLOW | O_CLOEXEC | O_NOCTTY);
 	if (fd < 0) {
 		const int err = errno;
+		if (err == ELOOP)
+			return unexpected("key file '" + path +
+					  "' is a symbolic link: name the file itself, not a link to it");
 		return unexpected("cannot open key file '" + path + "': " + std::strerror(err));
 	}
 	/* fstat on the open descriptor: what is checked is what is read. */
@@ -131,6 +145,13 @@ Result<Key, std::string> loadKeyFile(const std::string &path)
 		::close(fd);
 		return unexpected("key file '" + path + "' is not a regular file");
 	}
+	const uid_t self = ::geteuid();
+	if (st.st_uid != self) {
+		::close(fd);
+		return unexpected("key file '" + path + "' is owned by uid " + std::to_string(st.st_uid) +
+				  ", not by uid " + std::to_string(self) + " that reads it (chown " +
+				  std::to_string(self) + " '" + path + "', or run as its owner)");
+	}
 	if ((st.st_mode & (S_IRWXG | S_IRWXO)) != 0) {
 		::close(fd);
 		char mode[8];
@@ -140,6 +161,7 @@ Result<Key, std::string> loadKeyFile(const std::string &path)
 				  path + "')");
 	}
 
+	/* One byte more than a key file may hold, so a longer one is seen, not cut. */
 	SecretBuffer<kMaxKeyFileSize + 1> buf;
 	std::size_t size = 0;
 	while (size < sizeof(buf.bytes)) {
@@ -167,12 +189,26 @@ Result<Key, std::string> loadKeyFile(const std::string &path)
 
 Result<Key, std::string> loadKeyFromEnv(const char *name)
 {
-	const char *value = std::getenv(name);
+	char *value = std::getenv(name);
 	if (value == nullptr || *value == '\0')
 		return unexpected(std::string("environment variable ") + name + " is not set");
+
+	/*
+	 * Take the value, then wipe it and remove the variable, so that neither
+	 * child processes (ffmpeg) nor /proc/self/environ show the key any more.
+	 * Whatever it held: a malformed key is still not for children to see.
+	 */
+	const std::size_t length = std::strlen(value);
+	SecretBuffer<kMaxKeyFileSize + 1> buf;
+	const std::size_t taken = std::min(length, sizeof(buf.bytes));
+	std::memcpy(buf.bytes, value, taken);
+	sodium_memzero(value, length);
+	::unsetenv(name);
+
+	if (length > kMaxKeyFileSize)
+		return unexpected(std::string("environment variable ") + name + " is too long for a key");
 	/* Raw bytes cannot travel in an environment variable; only hex is accepted. */
-	auto key = parseHexKey(std::span<const uint8_t>(reinterpret_cast<const uint8_t *>(value),
-						      std::strlen(value)));
+	auto key = parseHexKey(std::span<const uint8_t>(buf.bytes, taken));
 	if (!key)
 		return unexpected(std::string("environment variable ") + name + ": " + key.error());
 	return key;

@@ -1,12 +1,17 @@
 /* SPDX-License-Identifier: MIT */
-/* Key loading: raw and hex files, malformed contents, open permissions, the environment. */
+/* Key loading: raw and hex files, malformed contents, what may be a key file, the environment. */
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <string>
 
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -116,6 +121,55 @@ TEST_F(KeyFile, MissingOrNotARegularFile)
 	EXPECT_NE(dir.error().find("regular file"), std::string::npos) << dir.error();
 }
 
+TEST_F(KeyFile, FifoIsRefusedAtOnce)
+{
+	const std::string path = (dir_ / "fifo").string();
+	ASSERT_EQ(::mkfifo(path.c_str(), 0600), 0) << std::strerror(errno);
+	auto pending = std::async(std::launch::async, [&] { return loadKeyFile(path); });
+	if (pending.wait_for(std::chrono::seconds(5)) != std::future_status::ready) {
+		/* Blocked waiting for a writer: give it one so the test ends, and fail. */
+		const int fd = ::open(path.c_str(), O_WRONLY | O_NONBLOCK);
+		pending.wait();
+		if (fd >= 0)
+			::close(fd);
+		FAIL() << "loadKeyFile blocked on a FIFO";
+	}
+	auto k = pending.get();
+	ASSERT_FALSE(k.ok());
+	EXPECT_NE(k.error().find("regular file"), std::string::npos) << k.error();
+}
+
+TEST_F(KeyFile, SymbolicLinkIsRefused)
+{
+	const std::string target = write(kHex);
+	const std::string link = (dir_ / "link").string();
+	ASSERT_EQ(::symlink(target.c_str(), link.c_str()), 0) << std::strerror(errno);
+	expectTestKey(loadKeyFile(target));
+	auto k = loadKeyFile(link);
+	ASSERT_FALSE(k.ok());
+	EXPECT_NE(k.error().find("symbolic link"), std::string::npos) << k.error();
+}
+
+TEST_F(KeyFile, FileOfAnotherOwnerIsRefused)
+{
+	std::string path;
+	uid_t owner;
+	if (::geteuid() == 0) {
+		/* As root: give a good key file to "nobody". */
+		path = write(kHex);
+		owner = 65534;
+		ASSERT_EQ(::chown(path.c_str(), owner, static_cast<gid_t>(-1)), 0) << std::strerror(errno);
+	} else {
+		/* Not root: a file we can open but root owns. */
+		path = "/etc/passwd";
+		owner = 0;
+	}
+	auto k = loadKeyFile(path);
+	ASSERT_FALSE(k.ok());
+	EXPECT_NE(k.error().find("owned by uid " + std::to_string(owner)), std::string::npos) << k.error();
+	EXPECT_NE(k.error().find("chown"), std::string::npos) << k.error();
+}
+
 TEST(KeyEnv, HexFromTheEnvironment)
 {
 	const char *name = "FACEWIRE_TEST_KEY_ENV";
@@ -137,6 +191,45 @@ TEST(KeyEnv, HexFromTheEnvironment)
 	::setenv(name, "", 1);
 	EXPECT_FALSE(loadKeyFromEnv(name).ok());
 	::unsetenv(name);
+}
+
+/* What a child process (ffmpeg, a shell) sees of the variable. */
+std::string childSees(const char *name)
+{
+	const std::string command = std::string("sh -c 'echo ${") + name + "-unset}'";
+	FILE *p = ::popen(command.c_str(), "r");
+	if (p == nullptr)
+		return "popen failed";
+	char line[256] = {};
+	const bool got = std::fgets(line, sizeof(line), p) != nullptr;
+	::pclose(p);
+	std::string s = got ? line : "";
+	if (!s.empty() && s.back() == '\n')
+		s.pop_back();
+	return s;
+}
+
+TEST(KeyEnv, ReadingRemovesAndWipesTheVariable)
+{
+	/* putenv, so the test owns the memory the environment points at. */
+	static char entry[] = "FACEWIRE_TEST_KEY_WIPE=000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f";
+	const char *name = "FACEWIRE_TEST_KEY_WIPE";
+	char *value = entry + std::strlen(name) + 1;
+	ASSERT_EQ(::putenv(entry), 0);
+	ASSERT_EQ(childSees(name), kHex);
+
+	auto k = loadKeyFromEnv(name);
+	ASSERT_TRUE(k.ok()) << k.error();
+	EXPECT_EQ(k->bytes()[31], 31);
+	EXPECT_EQ(std::getenv(name), nullptr);
+	EXPECT_EQ(childSees(name), "unset");
+	for (std::size_t i = 0; i < kHex.size(); i++)
+		ASSERT_EQ(value[i], '\0') << "offset " << i;
+
+	/* A malformed value is removed as well. */
+	::setenv(name, "not a key", 1);
+	EXPECT_FALSE(loadKeyFromEnv(name).ok());
+	EXPECT_EQ(childSees(name), "unset");
 }
 
 } /* namespace */

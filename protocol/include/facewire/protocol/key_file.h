@@ -48,13 +48,20 @@ private:
 Result<Key, std::string> parseKey(std::span<const uint8_t> contents);
 
 /*
- * Reads a key file, refusing (as ssh does) one that is not a regular file or
- * that its group or others may read or write: a key others can read is not
- * secret any more.
+ * Reads a key file, refusing (as ssh does) a symbolic link, anything but a
+ * regular file (a FIFO or device is refused at once, never waited on), a
+ * file not owned by the effective user, and one that its group or others
+ * may access: a key others can read is not secret any more. The messages
+ * say how to fix it (chmod 600, chown).
  */
 Result<Key, std::string> loadKeyFile(const std::string &path);
 
-/* 64 hex digits from the environment variable; unset or empty is an error. */
+/*
+ * 64 hex digits from the environment variable; unset or empty is an error.
+ * Once read, the value is wiped and the variable removed (unsetenv), so
+ * child processes do not inherit the key: call it at startup, before any
+ * thread that reads the environment.
+ */
 Result<Key, std::string> loadKeyFromEnv(const char *name = kKeyEnvVar);
 
 } /* namespace facewire::protocol */
