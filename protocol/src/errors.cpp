@@ -22,6 +22,7 @@ const char *toString(DecodeError error)
 	case DecodeError::NotEncrypted: return "NotEncrypted";
 	case DecodeError::BadTag: return "BadTag";
 	case DecodeError::Replayed: return "Replayed";
+	case DecodeError::NoSessionKey: return "NoSessionKey";
 	}
 	return "Unknown";
 }
@@ -32,6 +33,8 @@ const char *toString(EncodeError error)
 	case EncodeError::BadValue: return "BadValue";
 	case EncodeError::TooLarge: return "TooLarge";
 	case EncodeError::BadOrder: return "BadOrder";
+	case EncodeError::SequenceExhausted: return "SequenceExhausted";
+	case EncodeError::SequenceReused: return "SequenceReused";
 	}
 	return "Unknown";
 }

@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* Secure mode cost: seal and open of one ~80-byte KEYFRAME datagram, and of a full fragment. */
+/* Secure mode cost: seal and open of one ~80-byte KEYFRAME datagram, of a full fragment, and of SESSIONs. */
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
@@ -41,11 +41,49 @@ const std::vector<uint8_t> &fragmentDatagram()
 	return d;
 }
 
+const std::vector<uint8_t> &sessionDatagram()
+{
+	static const std::vector<uint8_t> d = [] {
+		SessionParams p;
+		p.width = 640;
+		p.height = 480;
+		p.frameRateNum = 30;
+		p.textureSize = 20000;
+		p.fragmentSize = kMaxSecureFragmentPayload;
+		p.fragmentCount = 18;
+		return *encodeDatagram({ 0, 0x46570001, 0 }, p);
+	}();
+	return d;
+}
+
+/* The same message under distinct sequence numbers: a sender never seals one twice. */
+std::vector<std::vector<uint8_t>> numbered(const std::vector<uint8_t> &plain, std::size_t count)
+{
+	const Message m = decodeDatagram(plain)->message;
+	std::vector<std::vector<uint8_t>> out;
+	for (uint32_t seq = 1; seq <= count; seq++)
+		out.push_back(*encodeDatagram({ 0, 0x46570001, seq }, m));
+	return out;
+}
+
 void sealBench(benchmark::State &state, const std::vector<uint8_t> &plain)
 {
-	const SecureChannel tx(Key::random(), SecureRole::Sender);
+	const auto plains = numbered(plain, 4096);
+	auto tx = std::make_unique<SecureChannel>(Key::random(), SecureRole::Sender);
+	/* The session's key is derived at its first datagram, not in the loop. */
+	(void)tx->seal(sessionDatagram());
+	std::size_t i = 0;
 	for (auto _ : state) {
-		auto s = tx.seal(plain);
+		if (i == plains.size()) {
+			state.PauseTiming();
+			tx = std::make_unique<SecureChannel>(Key::random(), SecureRole::Sender);
+			(void)tx->seal(sessionDatagram());
+			i = 0;
+			state.ResumeTiming();
+		}
+		auto s = tx->seal(plains[i++]);
+		if (!s)
+			state.SkipWithError("seal failed");
 		benchmark::DoNotOptimize(s);
 	}
 	state.counters["bytes"] = static_cast<double>(plain.size());
@@ -55,11 +93,14 @@ void sealBench(benchmark::State &state, const std::vector<uint8_t> &plain)
 void openBench(benchmark::State &state, const std::vector<uint8_t> &plain)
 {
 	Key k = Key::random();
-	const SecureChannel tx(Key(k.bytes()), SecureRole::Sender);
-	const SecureChannel rx(std::move(k), SecureRole::Receiver);
-	const auto sealed = *tx.seal(plain);
+	SecureChannel tx(Key(k.bytes()), SecureRole::Sender);
+	SecureChannel rx(std::move(k), SecureRole::Receiver);
+	(void)rx.open(*tx.seal(sessionDatagram()));
+	const auto sealed = *tx.seal(numbered(plain, 1)[0]);
 	for (auto _ : state) {
 		auto o = rx.open(sealed);
+		if (!o)
+			state.SkipWithError("open failed");
 		benchmark::DoNotOptimize(o);
 	}
 	state.counters["bytes"] = static_cast<double>(sealed.size());
@@ -71,17 +112,51 @@ void BM_SecureOpenKeyframe(benchmark::State &state) { openBench(state, keyframeD
 void BM_SecureSealFragment(benchmark::State &state) { sealBench(state, fragmentDatagram()); }
 void BM_SecureOpenFragment(benchmark::State &state) { openBench(state, fragmentDatagram()); }
 
+/* A SESSION whose salt the receiver holds: as a repeat costs. */
+void BM_SecureOpenSessionRepeat(benchmark::State &state)
+{
+	Key k = Key::random();
+	SecureChannel tx(Key(k.bytes()), SecureRole::Sender);
+	SecureChannel rx(std::move(k), SecureRole::Receiver);
+	const auto sealed = *tx.seal(sessionDatagram());
+	(void)rx.open(sealed);
+	for (auto _ : state) {
+		auto o = rx.open(sealed);
+		if (!o)
+			state.SkipWithError("open failed");
+		benchmark::DoNotOptimize(o);
+	}
+}
+
+/* A SESSION with a salt the receiver does not hold: the key is derived (BLAKE2b) and learned. */
+void BM_SecureOpenSessionNewSalt(benchmark::State &state)
+{
+	Key k = Key::random();
+	SecureChannel runA(Key(k.bytes()), SecureRole::Sender);
+	SecureChannel runB(Key(k.bytes()), SecureRole::Sender);
+	SecureChannel rx(std::move(k), SecureRole::Receiver);
+	/* Two runs under one session id: each SESSION replaces the other's key. */
+	const std::vector<uint8_t> sealed[2] = { *runA.seal(sessionDatagram()), *runB.seal(sessionDatagram()) };
+	std::size_t i = 0;
+	for (auto _ : state) {
+		auto o = rx.open(sealed[i++ & 1]);
+		if (!o)
+			state.SkipWithError("open failed");
+		benchmark::DoNotOptimize(o);
+	}
+}
+
 /* open() plus the replay check, as a receiver runs it per datagram. */
 void BM_SecureOpenKeyframeWithReplay(benchmark::State &state)
 {
 	Key k = Key::random();
-	const SecureChannel tx(Key(k.bytes()), SecureRole::Sender);
-	const SecureChannel rx(std::move(k), SecureRole::Receiver);
+	SecureChannel tx(Key(k.bytes()), SecureRole::Sender);
+	SecureChannel rx(std::move(k), SecureRole::Receiver);
+	(void)rx.open(*tx.seal(sessionDatagram()));
 	/* Distinct sequence numbers, so every open passes the window. */
-	const Message m = decodeDatagram(keyframeDatagram())->message;
 	std::vector<std::vector<uint8_t>> sealed;
-	for (uint32_t seq = 0; seq < 4096; seq++)
-		sealed.push_back(*tx.seal(*encodeDatagram({ 0, 0x46570001, seq }, m)));
+	for (const auto &plain : numbered(keyframeDatagram(), 4096))
+		sealed.push_back(*tx.seal(plain));
 	auto replay = std::make_unique<ReplayTracker>();
 	std::size_t i = 0;
 	for (auto _ : state) {
@@ -105,3 +180,5 @@ BENCHMARK(BM_SecureOpenKeyframe);
 BENCHMARK(BM_SecureSealFragment);
 BENCHMARK(BM_SecureOpenFragment);
 BENCHMARK(BM_SecureOpenKeyframeWithReplay);
+BENCHMARK(BM_SecureOpenSessionRepeat);
+BENCHMARK(BM_SecureOpenSessionNewSalt);

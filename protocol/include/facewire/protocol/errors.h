@@ -24,6 +24,7 @@ enum class DecodeError : uint8_t {
 	NotEncrypted,		/* plain datagram where a sealed one is required */
 	BadTag,			/* AEAD tag does not verify: forged, corrupted or wrong key */
 	Replayed,		/* authentic, but its sequence was seen or is too old */
+	NoSessionKey,		/* sender datagram of a session whose SESSION (and key) is not known yet */
 };
 
 /* Sender side: the caller handed in something the wire cannot carry. */
@@ -31,6 +32,9 @@ enum class EncodeError : uint8_t {
 	BadValue = 1,		/* field out of range, wrong point count */
 	TooLarge,		/* datagram would exceed the maximum size */
 	BadOrder,		/* keyframe frame numbers not strictly increasing */
+	/* Secure mode: sealing would reuse a nonce; start a new session id. */
+	SequenceExhausted,	/* 2^32 - 2^20 sequence numbers used under this session id */
+	SequenceReused,		/* sequence not ahead of the last one sealed under this session id */
 };
 
 const char *toString(DecodeError error);
