@@ -1,6 +1,9 @@
 /* SPDX-License-Identifier: MIT */
-/* The TCP links: connect with exponential backoff; accept, cap and forget connections. */
+/* The TCP links: connect with exponential backoff; accept, cap, time out and evict unconfirmed connections. */
 #include "tcp_links.h"
+
+#include <algorithm>
+#include <vector>
 
 namespace facewire::protocol::transport {
 
@@ -126,9 +129,11 @@ uint16_t TcpSenderLink::localPort() const
 }
 
 TcpReceiverLink::TcpReceiverLink(asio::io_context &io, const LinkOptions &options)
-	: TcpLinkBase(options), acceptor_(io)
+	: TcpLinkBase(options), acceptor_(io), timer_(io)
 {
 	shared_->onClosed = [this](PeerId peer) { onClosed(peer); };
+	/* Every frame passes here first, for the probation's byte budget and the idle clock. */
+	shared_->onReceive = [this](PeerId from, std::span<const uint8_t> bytes) { onFrame(from, bytes); };
 }
 
 TcpReceiverLink::~TcpReceiverLink()
@@ -165,8 +170,9 @@ void TcpReceiverLink::close()
 	shared_->alive = false;
 	std::error_code ec;
 	acceptor_.close(ec);
-	for (auto &[id, connection] : connections_)
-		connection->close(true);
+	timer_.cancel();
+	for (auto &[id, slot] : connections_)
+		slot.connection->close(true);
 	connections_.clear();
 }
 
@@ -180,29 +186,136 @@ void TcpReceiverLink::accept()
 			/* EMFILE and friends: keep accepting, the next one may succeed. */
 			shared->counters.receiveErrors++;
 			shared->lastError = makeTransportError(ec, "accept");
-		} else if (connections_.size() >= std::max<std::size_t>(shared->options.maxPeers, 1)) {
+		} else if (connections_.size() >= std::max<std::size_t>(shared->options.maxPeers, 1) &&
+			   !evictOldestUnconfirmed()) {
+			/* Every slot holds a confirmed peer: those are never given up for a stranger. */
 			shared->counters.peersRejected++;
 			std::error_code ignored;
 			socket.close(ignored);
-		} else {
+		} else if (shared->alive) {
 			const PeerId peer{ nextPeer_++ };
 			auto connection = std::make_shared<TcpConnection>(std::move(socket), peer, shared);
-			connections_[peer.value] = connection;
+			const Clock::time_point now = Clock::now();
+			connections_[peer.value] = Slot{ connection, now, now };
 			shared->counters.peersAccepted++;
 			connection->start();
 			if (shared->onPeer)
 				shared->onPeer(peer, PeerEvent::Connected);
 			if (!shared->alive)
 				return;
+			armTimer();
 		}
+		if (!shared->alive)
+			return;
 		accept();
 	});
+}
+
+/*
+ * Idle connections must not lock the real sender out: at the cap the
+ * oldest unconfirmed connection makes room. Its Disconnected event is
+ * reported as for any close.
+ */
+bool TcpReceiverLink::evictOldestUnconfirmed()
+{
+	/* Ids grow with every accept, so the first unconfirmed one is the oldest. */
+	for (auto &[id, slot] : connections_) {
+		if (slot.confirmed)
+			continue;
+		const std::shared_ptr<TcpConnection> victim = slot.connection;
+		shared_->counters.peersEvicted++;
+		victim->close();
+		return true;
+	}
+	return false;
+}
+
+void TcpReceiverLink::confirmPeer(PeerId peer)
+{
+	const auto it = connections_.find(peer.value);
+	if (it == connections_.end() || it->second.confirmed)
+		return;
+	it->second.confirmed = true;
+	it->second.lastHeard = Clock::now();
+	/* Its deadline changed (earlier, if confirmedIdleTimeout is the shorter). */
+	armTimer();
+}
+
+void TcpReceiverLink::onFrame(PeerId from, std::span<const uint8_t> bytes)
+{
+	const auto it = connections_.find(from.value);
+	if (it == connections_.end())
+		return;
+	Slot &slot = it->second;
+	slot.lastHeard = Clock::now();
+	const std::size_t budget = shared_->options.maxUnconfirmedBytes;
+	if (!slot.confirmed && budget > 0) {
+		slot.unconfirmedBytes += kTcpFramePrefix + bytes.size();
+		if (slot.unconfirmedBytes > budget) {
+			/* Talks a lot and says nothing the session accepts. */
+			const std::shared_ptr<TcpConnection> connection = slot.connection;
+			shared_->counters.peersOverBudget++;
+			shared_->lastError = TransportError{ TransportErrc::SystemError, {},
+							     "unconfirmed connection from " + connection->remote() +
+								     " sent more than " + std::to_string(budget) +
+								     " bytes: closed" };
+			connection->close();
+			return;
+		}
+	}
+	if (onReceive_)
+		onReceive_(from, bytes);
 }
 
 void TcpReceiverLink::onClosed(PeerId peer)
 {
 	if (connections_.erase(peer.value) && shared_->onPeer)
 		shared_->onPeer(peer, PeerEvent::Disconnected);
+}
+
+TcpReceiverLink::Clock::time_point TcpReceiverLink::deadline(const Slot &slot) const
+{
+	const LinkOptions &o = shared_->options;
+	if (!slot.confirmed)
+		return o.unconfirmedTimeout.count() > 0 ? slot.accepted + o.unconfirmedTimeout : Clock::time_point::max();
+	return o.confirmedIdleTimeout.count() > 0 ? slot.lastHeard + o.confirmedIdleTimeout : Clock::time_point::max();
+}
+
+/* The next wake-up is the earliest deadline of any connection. */
+void TcpReceiverLink::armTimer()
+{
+	Clock::time_point next = Clock::time_point::max();
+	for (const auto &[id, slot] : connections_)
+		next = std::min(next, deadline(slot));
+	if (next == Clock::time_point::max() || (armedFor_ && *armedFor_ <= next))
+		return;
+	armedFor_ = next;
+	timer_.expires_at(next);
+	const std::shared_ptr<TcpShared> shared = shared_;
+	timer_.async_wait([this, shared](const std::error_code &ec) {
+		if (ec || !shared->alive)
+			return;
+		onTimer();
+	});
+}
+
+void TcpReceiverLink::onTimer()
+{
+	armedFor_.reset();
+	/* A Disconnected handler may close the link: test a copy of the shared state, not a member. */
+	const std::shared_ptr<TcpShared> shared = shared_;
+	const Clock::time_point now = Clock::now();
+	std::vector<std::shared_ptr<TcpConnection>> due;
+	for (const auto &[id, slot] : connections_)
+		if (deadline(slot) <= now)
+			due.push_back(slot.connection);
+	for (const auto &connection : due) {
+		shared->counters.peersTimedOut++;
+		connection->close();
+		if (!shared->alive)
+			return;
+	}
+	armTimer();
 }
 
 void TcpReceiverLink::send(std::span<const uint8_t> bytes, std::optional<PeerId> to)
@@ -217,12 +330,15 @@ void TcpReceiverLink::send(std::span<const uint8_t> bytes, std::optional<PeerId>
 			shared_->counters.sendDropped++;
 			return;
 		}
-		it->second->send(bytes);
+		it->second.connection->send(bytes);
 		return;
 	}
 	/* A connection may close itself while sending; iterate over a copy. */
-	const auto all = connections_;
-	for (const auto &[id, connection] : all)
+	std::vector<std::shared_ptr<TcpConnection>> all;
+	all.reserve(connections_.size());
+	for (const auto &[id, slot] : connections_)
+		all.push_back(slot.connection);
+	for (const auto &connection : all)
 		connection->send(bytes);
 }
 
@@ -231,7 +347,7 @@ std::optional<std::string> TcpReceiverLink::peerAddress(PeerId peer) const
 	const auto it = connections_.find(peer.value);
 	if (it == connections_.end())
 		return std::nullopt;
-	return it->second->remote();
+	return it->second.connection->remote();
 }
 
 uint16_t TcpReceiverLink::localPort() const

@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* The TCP links: a sender that connects and reconnects, a receiver that accepts up to maxPeers. */
+/* The TCP links: a sender that connects and reconnects, a receiver that keeps up to maxPeers, confirmed ones first. */
 #pragma once
 
 #include <map>
@@ -61,6 +61,13 @@ private:
 	bool closed_ = false;
 };
 
+/*
+ * Accepts up to maxPeers connections. Until the daemon confirms one
+ * (confirmPeer), it is on probation: the oldest such is evicted for a
+ * newcomer at the cap, and it is closed after unconfirmedTimeout or beyond
+ * maxUnconfirmedBytes. One timer serves every deadline: it is armed for the
+ * earliest one and re-armed after each sweep.
+ */
 class TcpReceiverLink final : public TcpLinkBase
 {
 public:
@@ -69,7 +76,9 @@ public:
 
 	std::optional<TransportError> listen(const Address &address);
 
+	void setReceiveHandler(ReceiveHandler handler) override { onReceive_ = std::move(handler); }
 	void send(std::span<const uint8_t> bytes, std::optional<PeerId> to = {}) override;
+	void confirmPeer(PeerId peer) override;
 	void close() override;
 	std::size_t peerCount() const override { return connections_.size(); }
 	std::optional<std::string> peerAddress(PeerId peer) const override;
@@ -77,11 +86,29 @@ public:
 	bool connected() const override { return !closed_; }
 
 private:
+	using Clock = std::chrono::steady_clock;
+
+	struct Slot {
+		std::shared_ptr<TcpConnection> connection;
+		Clock::time_point accepted;
+		Clock::time_point lastHeard;
+		std::size_t unconfirmedBytes = 0;
+		bool confirmed = false;
+	};
+
 	void accept();
+	bool evictOldestUnconfirmed();
+	void onFrame(PeerId from, std::span<const uint8_t> bytes);
 	void onClosed(PeerId peer);
+	Clock::time_point deadline(const Slot &slot) const;
+	void armTimer();
+	void onTimer();
 
 	asio::ip::tcp::acceptor acceptor_;
-	std::map<uint32_t, std::shared_ptr<TcpConnection>> connections_;
+	asio::steady_timer timer_;
+	std::optional<Clock::time_point> armedFor_;
+	ReceiveHandler onReceive_;
+	std::map<uint32_t, Slot> connections_;
 	bool closed_ = false;
 };
 

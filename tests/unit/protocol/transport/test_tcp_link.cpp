@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* TCP links on loopback: framing (coalesced and split writes), oversize, peer cap, reconnect. */
+/* TCP links on loopback: framing, oversize, reconnect, and the receiver's cap, eviction, timeouts and byte budget. */
 #include <gtest/gtest.h>
 
 #include <asio/ip/tcp.hpp>
@@ -180,22 +180,223 @@ TEST_F(TcpLinkTest, PortInUseIsAddressInUse)
 	EXPECT_EQ(second.error().code, TransportErrc::AddressInUse);
 }
 
-TEST(TcpLinkCap, OneSenderOnlyRejectsTheSecond)
+std::unique_ptr<Link> tcpReceiver(asio::io_context &io, const LinkOptions &options)
+{
+	auto r = openReceiverLink(io, literal("tcp://127.0.0.1:0"), options);
+	EXPECT_TRUE(r.ok()) << r.error().message;
+	return r.ok() ? std::move(*r) : nullptr;
+}
+
+asio::ip::tcp::socket connectTo(asio::io_context &io, const Link &receiver)
+{
+	asio::ip::tcp::socket socket(io);
+	socket.connect({ asio::ip::address_v4::loopback(), receiver.localPort() });
+	return socket;
+}
+
+Address destOf(const Link &receiver)
+{
+	Address dest = literal("tcp://127.0.0.1:0");
+	dest.port = receiver.localPort();
+	return dest;
+}
+
+/* True once the receiver closed its end: a read sees EOF or a reset. */
+bool closedByPeer(asio::io_context &io, asio::ip::tcp::socket &socket)
+{
+	socket.non_blocking(true);
+	return runUntil(io, [&] {
+		uint8_t byte;
+		std::error_code ec;
+		socket.read_some(asio::buffer(&byte, 1), ec);
+		return ec && ec != asio::error::would_block;
+	});
+}
+
+/* The daemon's side of the bargain: a peer whose datagram was accepted is confirmed. */
+void collectAndConfirm(Link &link, std::vector<Received> &out)
+{
+	link.setReceiveHandler([&link, &out](PeerId from, std::span<const uint8_t> bytes) {
+		out.push_back({ from, std::vector<uint8_t>(bytes.begin(), bytes.end()) });
+		link.confirmPeer(from);
+	});
+}
+
+TEST(TcpLinkCap, IdleConnectionsCannotLockOutTheSender)
+{
+	/* Issue 8: 64 idle connections used to take every slot for good. */
+	asio::io_context io;
+	auto receiver = tcpReceiver(io, LinkOptions{});
+	ASSERT_TRUE(receiver);
+	std::vector<Received> got;
+	collectAndConfirm(*receiver, got);
+	std::vector<asio::ip::tcp::socket> idle;
+	for (int i = 0; i < 80; i++)
+		idle.push_back(connectTo(io, *receiver));
+	ASSERT_TRUE(runUntil(io, [&] { return receiver->counters().peersAccepted == 80; }));
+	EXPECT_EQ(receiver->peerCount(), 64u);
+	EXPECT_EQ(receiver->counters().peersEvicted, 16u);
+	EXPECT_EQ(receiver->counters().peersRejected, 0u);
+
+	auto sender = openSenderLink(io, destOf(*receiver));
+	ASSERT_TRUE(sender.ok());
+	ASSERT_TRUE(runUntil(io, [&] { return (*sender)->connected(); }));
+	for (int i = 0; i < 10; i++)
+		(*sender)->send(bytesOf({ 1, i }));
+	ASSERT_TRUE(runUntil(io, [&] { return got.size() == 10; }));
+	EXPECT_EQ(got[9].bytes, bytesOf({ 1, 9 }));
+
+	/* Confirmed, the sender keeps its slot through another 80 strangers. */
+	for (int i = 0; i < 80; i++)
+		idle.push_back(connectTo(io, *receiver));
+	ASSERT_TRUE(runUntil(io, [&] { return receiver->counters().peersAccepted == 161; }));
+	EXPECT_EQ(receiver->peerCount(), 64u);
+	EXPECT_EQ(receiver->counters().peersEvicted, 97u);
+	(*sender)->send(bytesOf({ 2 }));
+	ASSERT_TRUE(runUntil(io, [&] { return got.size() == 11; }));
+	EXPECT_EQ(got[10].from, got[0].from);
+	EXPECT_TRUE((*sender)->connected());
+	EXPECT_EQ((*sender)->counters().reconnects, 0u);
+	/* The oldest strangers went first. */
+	EXPECT_TRUE(closedByPeer(io, idle.front()));
+}
+
+TEST(TcpLinkCap, OneSenderOnlyKeepsTheConfirmedOne)
 {
 	asio::io_context io;
 	LinkOptions one;
 	one.maxPeers = 1;
-	auto receiver = openReceiverLink(io, literal("tcp://127.0.0.1:0"), one);
-	ASSERT_TRUE(receiver.ok());
-	Address dest = literal("tcp://127.0.0.1:0");
-	dest.port = (*receiver)->localPort();
-	auto a = openSenderLink(io, dest);
-	ASSERT_TRUE(runUntil(io, [&] { return (*receiver)->peerCount() == 1; }));
+	auto receiver = tcpReceiver(io, one);
+	ASSERT_TRUE(receiver);
+	std::vector<Received> got;
+	collectAndConfirm(*receiver, got);
+
+	/* An unconfirmed connection gives its slot up... */
+	asio::ip::tcp::socket stranger = connectTo(io, *receiver);
+	ASSERT_TRUE(runUntil(io, [&] { return receiver->peerCount() == 1; }));
+	auto a = openSenderLink(io, destOf(*receiver));
+	ASSERT_TRUE(runUntil(io, [&] { return receiver->counters().peersEvicted == 1; }));
+	EXPECT_TRUE(closedByPeer(io, stranger));
+	ASSERT_TRUE(runUntil(io, [&] { return (*a)->connected(); }));
+	(*a)->send(bytesOf({ 1 }));
+	ASSERT_TRUE(runUntil(io, [&] { return got.size() == 1; }));
+
+	/* ...a confirmed one does not: the newcomer is refused. */
 	LinkOptions slow;
 	slow.reconnectInitial = std::chrono::milliseconds(1000);
-	auto b = openSenderLink(io, dest, slow);
-	ASSERT_TRUE(runUntil(io, [&] { return (*receiver)->counters().peersRejected >= 1; }));
-	EXPECT_EQ((*receiver)->peerCount(), 1u);
+	auto b = openSenderLink(io, destOf(*receiver), slow);
+	ASSERT_TRUE(runUntil(io, [&] { return receiver->counters().peersRejected >= 1; }));
+	EXPECT_EQ(receiver->peerCount(), 1u);
+	(*a)->send(bytesOf({ 2 }));
+	ASSERT_TRUE(runUntil(io, [&] { return got.size() == 2; }));
+	EXPECT_EQ(got[1].from, got[0].from);
+}
+
+TEST(TcpLinkProbation, UnconfirmedIdleConnectionIsClosedConfirmedOneIsNot)
+{
+	asio::io_context io;
+	LinkOptions o;
+	o.unconfirmedTimeout = std::chrono::milliseconds(200);
+	auto receiver = tcpReceiver(io, o);
+	ASSERT_TRUE(receiver);
+	std::vector<Received> got;
+	collectAndConfirm(*receiver, got);
+	std::vector<PeerEvent> events;
+	receiver->setPeerHandler([&](PeerId, PeerEvent e) { events.push_back(e); });
+
+	asio::ip::tcp::socket idle = connectTo(io, *receiver);
+	asio::ip::tcp::socket talker = connectTo(io, *receiver);
+	asio::write(talker, asio::buffer(frame(bytesOf({ 7 }))));
+	ASSERT_TRUE(runUntil(io, [&] { return got.size() == 1; }));
+
+	ASSERT_TRUE(runUntil(io, [&] { return receiver->counters().peersTimedOut == 1; }));
+	EXPECT_TRUE(closedByPeer(io, idle));
+	EXPECT_EQ(receiver->peerCount(), 1u);
+	ASSERT_EQ(events.size(), 3u);
+	EXPECT_EQ(events[2], PeerEvent::Disconnected);
+
+	/* Well past the timeout, the confirmed one still delivers. */
+	runFor(io, std::chrono::milliseconds(600));
+	EXPECT_EQ(receiver->counters().peersTimedOut, 1u);
+	asio::write(talker, asio::buffer(frame(bytesOf({ 8 }))));
+	ASSERT_TRUE(runUntil(io, [&] { return got.size() == 2; }));
+	EXPECT_EQ(got[1].from, got[0].from);
+}
+
+TEST(TcpLinkProbation, SlowDripIsClosedAtTheDeadline)
+{
+	/* A byte every 20 ms keeps the connection busy but never finishes a frame in time. */
+	asio::io_context io;
+	LinkOptions o;
+	o.unconfirmedTimeout = std::chrono::milliseconds(300);
+	auto receiver = tcpReceiver(io, o);
+	ASSERT_TRUE(receiver);
+	std::vector<Received> got;
+	collectAndConfirm(*receiver, got);
+	asio::ip::tcp::socket drip = connectTo(io, *receiver);
+	const auto f = frame(std::vector<uint8_t>(300, 0x33));
+	std::size_t sent = 0;
+	std::error_code ec;
+	const auto limit = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+	while (receiver->counters().peersTimedOut == 0 && std::chrono::steady_clock::now() < limit &&
+	       sent < f.size()) {
+		drip.write_some(asio::buffer(&f[sent], 1), ec);
+		if (ec)
+			break;
+		sent++;
+		runFor(io, std::chrono::milliseconds(20));
+	}
+	EXPECT_EQ(receiver->counters().peersTimedOut, 1u);
+	EXPECT_LT(sent, f.size());
+	EXPECT_TRUE(got.empty());
+	EXPECT_EQ(receiver->peerCount(), 0u);
+}
+
+TEST(TcpLinkProbation, UnconfirmedByteBudget)
+{
+	asio::io_context io;
+	LinkOptions o;
+	o.maxUnconfirmedBytes = 1000;
+	auto receiver = tcpReceiver(io, o);
+	ASSERT_TRUE(receiver);
+	/* Nothing these send is accepted, so nothing is confirmed. */
+	std::vector<Received> got;
+	collect(*receiver, got);
+	asio::ip::tcp::socket chatty = connectTo(io, *receiver);
+	std::vector<uint8_t> stream;
+	for (int i = 0; i < 10; i++) {
+		const auto f = frame(std::vector<uint8_t>(200, static_cast<uint8_t>(i)));
+		stream.insert(stream.end(), f.begin(), f.end());
+	}
+	asio::write(chatty, asio::buffer(stream));
+	ASSERT_TRUE(runUntil(io, [&] { return receiver->counters().peersOverBudget == 1; }));
+	/* 4 frames of 202 bytes fit in 1000, the fifth does not. */
+	EXPECT_EQ(got.size(), 4u);
+	EXPECT_TRUE(closedByPeer(io, chatty));
+
+	/* A confirmed connection has no such budget. */
+	collectAndConfirm(*receiver, got);
+	asio::ip::tcp::socket sender = connectTo(io, *receiver);
+	asio::write(sender, asio::buffer(stream));
+	ASSERT_TRUE(runUntil(io, [&] { return got.size() == 14; }));
+	EXPECT_EQ(receiver->counters().peersOverBudget, 1u);
+}
+
+TEST(TcpLinkProbation, ConfirmedButSilentConnectionIsClosed)
+{
+	asio::io_context io;
+	LinkOptions o;
+	o.confirmedIdleTimeout = std::chrono::milliseconds(300);
+	auto receiver = tcpReceiver(io, o);
+	ASSERT_TRUE(receiver);
+	std::vector<Received> got;
+	collectAndConfirm(*receiver, got);
+	asio::ip::tcp::socket gone = connectTo(io, *receiver);
+	asio::write(gone, asio::buffer(frame(bytesOf({ 1 }))));
+	ASSERT_TRUE(runUntil(io, [&] { return got.size() == 1; }));
+	ASSERT_TRUE(runUntil(io, [&] { return receiver->counters().peersTimedOut == 1; }));
+	EXPECT_TRUE(closedByPeer(io, gone));
+	EXPECT_EQ(receiver->peerCount(), 0u);
 }
 
 TEST(TcpLinkV6, Ipv6RoundTrip)

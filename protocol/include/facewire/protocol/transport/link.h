@@ -58,8 +58,11 @@ struct LinkCounters {
 	uint64_t receiveErrors = 0;
 	uint64_t framingErrors = 0;	/* TCP length above the maximum: connection closed */
 	uint64_t peersAccepted = 0;
-	uint64_t peersRejected = 0;	/* TCP connections beyond maxPeers, closed at once */
-	uint64_t peersEvicted = 0;	/* UDP sources forgotten to make room (least recently heard) */
+	uint64_t peersRejected = 0;	/* TCP connections beyond maxPeers with every slot confirmed, closed at once */
+	/* UDP: sources forgotten to make room (least recently heard). TCP: unconfirmed connections closed for a newcomer (oldest first). */
+	uint64_t peersEvicted = 0;
+	uint64_t peersTimedOut = 0;	/* TCP: unconfirmed past unconfirmedTimeout, or confirmed and silent past confirmedIdleTimeout */
+	uint64_t peersOverBudget = 0;	/* TCP: unconfirmed connections that delivered more than maxUnconfirmedBytes */
 	uint64_t reconnects = 0;	/* TCP sender: connections made after the first */
 };
 
@@ -70,6 +73,28 @@ struct LinkOptions {
 	std::size_t maxPeers = 64;
 	/* TCP: bytes waiting to be written per connection before send() drops. */
 	std::size_t maxTcpQueueBytes = 64 * 1024;
+	/*
+	 * TCP receiver: a connection not confirmed (confirmPeer) this long after
+	 * its accept is closed, however many bytes it trickles. Longer than the
+	 * receiver session's 3 s sessionTimeout, so a restarted sender whose first
+	 * datagrams wait for the old session to time out is confirmed in time.
+	 * 0 = never.
+	 */
+	std::chrono::milliseconds unconfirmedTimeout{ 5000 };
+	/*
+	 * TCP receiver: a confirmed connection that delivered nothing this long
+	 * is closed, so a sender whose host vanished does not hold its slot for
+	 * ever (a sender sends at least a HEARTBEAT a second). 0 = never.
+	 */
+	std::chrono::milliseconds confirmedIdleTimeout{ 30000 };
+	/*
+	 * TCP receiver: bytes (frames with their prefixes) an unconfirmed
+	 * connection may deliver before it is closed. A sender is confirmed by
+	 * its first datagram (SESSION); 64 KiB is a texture pass at full speed
+	 * and bounds what one unproven connection makes the receiver open.
+	 * 0 = no limit.
+	 */
+	std::size_t maxUnconfirmedBytes = 64 * 1024;
 	/* TCP sender: first retry delay, doubled after each failure up to the maximum. */
 	std::chrono::milliseconds reconnectInitial{ 100 };
 	std::chrono::milliseconds reconnectMax{ 2000 };
@@ -112,6 +137,15 @@ public:
 	 */
 	virtual void send(std::span<const uint8_t> bytes, std::optional<PeerId> to = {}) = 0;
 
+	/*
+	 * The daemon's word that `peer` sent a datagram its session accepted
+	 * (authentic, in secure mode). TCP receiver: a confirmed connection is
+	 * never evicted for a newcomer and is not subject to unconfirmedTimeout
+	 * or maxUnconfirmedBytes; unconfirmed ones are. Unknown peers are
+	 * ignored. UDP and the TCP sender: nothing to do.
+	 */
+	virtual void confirmPeer(PeerId peer) { (void)peer; }
+
 	/* Stops all I/O; handlers are not called afterwards. Idempotent. */
 	virtual void close() = 0;
 
@@ -143,7 +177,9 @@ openSenderLink(asio::io_context &io, const Address &dest, const LinkOptions &opt
 /*
  * Receiver side. UDP: binds `listen` and replies to each source. Multicast:
  * binds the group's port with reuse_address and joins the group. TCP:
- * listens and accepts up to maxPeers connections. AddressInUse,
+ * listens and keeps up to maxPeers connections: at the cap a newcomer
+ * evicts the oldest unconfirmed one, and is refused only when all are
+ * confirmed (see confirmPeer and the TCP receiver options). AddressInUse,
  * PermissionDenied, MulticastUnavailable or SystemError when that fails.
  */
 Result<std::unique_ptr<Link>, TransportError>
