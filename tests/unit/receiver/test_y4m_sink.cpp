@@ -1,14 +1,17 @@
 /* SPDX-License-Identifier: MIT */
-/* Y4mSink: exact header, frame layout, SIGPIPE safety, and a round trip through ffmpeg. */
+/* Y4mSink: exact header, frame layout, SIGPIPE safety, a round trip through ffmpeg, re-opens that lose nothing. */
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <sstream>
 
 #include <csignal>
 
+#include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -16,8 +19,11 @@
 #include <opencv2/imgproc.hpp>
 
 #include "facewire/receiver/y4m_sink.h"
+#include "file_fingerprint.h"
 
 using namespace facewire::receiver;
+using facewire::receiver::test_support::FileFingerprint;
+using facewire::receiver::test_support::fingerprint;
 
 namespace {
 
@@ -60,6 +66,56 @@ std::string tempPath(const std::string &name)
 	const auto dir = std::filesystem::temp_directory_path() / ("facewire_y4m_" + std::to_string(getpid()));
 	std::filesystem::create_directories(dir);
 	return (dir / name).string();
+}
+
+/* An empty directory of its own per test, so numbered files from another test cannot interfere. */
+std::filesystem::path freshDir(const std::string &name)
+{
+	const auto dir = std::filesystem::temp_directory_path() /
+			 ("facewire_y4m_" + std::to_string(getpid())) / name;
+	std::filesystem::remove_all(dir);
+	std::filesystem::create_directories(dir);
+	return dir;
+}
+
+/* A y4m stream parsed strictly: one header, then whole FRAME\n + I420 records and nothing else. */
+struct Y4mInfo {
+	bool valid = false;
+	int width = 0, height = 0;
+	std::string rate;
+	int frames = 0;
+	std::size_t firstFrameAt = 0;
+};
+
+Y4mInfo parseY4m(const std::string &data)
+{
+	Y4mInfo info;
+	const auto eol = data.find('\n');
+	if (data.rfind("YUV4MPEG2 ", 0) != 0 || eol == std::string::npos)
+		return info;
+	std::istringstream header(data.substr(10, eol - 10));
+	std::string token;
+	while (header >> token) {
+		if (token[0] == 'W')
+			info.width = std::stoi(token.substr(1));
+		else if (token[0] == 'H')
+			info.height = std::stoi(token.substr(1));
+		else if (token[0] == 'F')
+			info.rate = token.substr(1);
+	}
+	if (info.width <= 0 || info.height <= 0)
+		return info;
+	const std::size_t frameBytes = static_cast<std::size_t>(info.width) * info.height * 3 / 2;
+	std::size_t at = eol + 1;
+	info.firstFrameAt = at;
+	while (at < data.size()) {
+		if (data.compare(at, 6, "FRAME\n") != 0 || data.size() - at - 6 < frameBytes)
+			return info;
+		at += 6 + frameBytes;
+		++info.frames;
+	}
+	info.valid = true;
+	return info;
 }
 
 } /* namespace */
@@ -180,12 +236,13 @@ TEST(Y4mSink, StdoutToAClosedPipeDoesNotKillTheProcess)
 	/* In a child, stdout is a pipe whose reader is gone, and SIGPIPE has its default (fatal) action. */
 	int fds[2];
 	ASSERT_EQ(pipe(fds), 0);
+	/* The reader is gone before the child exists: closed after fork(), the child could write first. */
+	::close(fds[0]);
 	const pid_t pid = fork();
 	ASSERT_GE(pid, 0);
 	if (pid == 0) {
 		signal(SIGPIPE, SIG_DFL);
 		dup2(fds[1], STDOUT_FILENO);
-		::close(fds[0]);
 		::close(fds[1]);
 		Y4mSink sink("-");
 		const bool opened = sink.open({ 16, 16 }, 25).empty();
@@ -193,10 +250,186 @@ TEST(Y4mSink, StdoutToAClosedPipeDoesNotKillTheProcess)
 		sink.close();
 		_exit(opened || wrote ? 1 : 42);
 	}
-	::close(fds[0]);
 	::close(fds[1]);
 	int status = 0;
 	ASSERT_EQ(waitpid(pid, &status, 0), pid);
 	ASSERT_FALSE(WIFSIGNALED(status)) << "killed by signal " << WTERMSIG(status);
 	EXPECT_EQ(WEXITSTATUS(status), 42);
+}
+
+TEST(Y4mSink, SizeChangeStartsANumberedFileAndLeavesTheFirstIntact)
+{
+	const auto dir = freshDir("reopen");
+	const std::string path = (dir / "rec.y4m").string();
+	Y4mSink sink(path);
+	ASSERT_EQ(sink.open({ 64, 48 }, 25), "");
+	for (int k = 0; k < 4; ++k)
+		ASSERT_TRUE(sink.write(pattern({ 64, 48 }, k), k));
+	/* The same size and rate again (a SESSION repeat, a restart of the same sender): the same file goes on. */
+	ASSERT_EQ(sink.open({ 64, 48 }, 25), "");
+	EXPECT_EQ(sink.currentPath(), path);
+	ASSERT_TRUE(sink.write(pattern({ 64, 48 }, 4), 4));
+	const FileFingerprint first = fingerprint(path);
+	const Y4mInfo firstInfo = parseY4m(readFile(path));
+	ASSERT_TRUE(firstInfo.valid);
+	EXPECT_EQ(firstInfo.frames, 5);
+
+	/* A forged SESSION with another size: rec.y4m is finished as it is, rec.1.y4m takes the new size. */
+	ASSERT_EQ(sink.open({ 32, 40 }, 25), "");
+	EXPECT_EQ(sink.currentPath(), (dir / "rec.1.y4m").string());
+	EXPECT_FALSE(sink.write(pattern({ 64, 48 }, 5), 5)) << "the old size is not taken any more";
+	for (int k = 6; k < 9; ++k)
+		ASSERT_TRUE(sink.write(pattern({ 32, 40 }, k), k));
+	EXPECT_EQ(fingerprint(path), first) << "rec.y4m changed after the re-open";
+
+	/* Only the rate changes: a file of its own too (the header states the rate). */
+	ASSERT_EQ(sink.open({ 32, 40 }, 30), "");
+	EXPECT_EQ(sink.currentPath(), (dir / "rec.2.y4m").string());
+	ASSERT_TRUE(sink.write(pattern({ 32, 40 }, 9), 9));
+	sink.close();
+
+	EXPECT_EQ(fingerprint(path), first);
+	const Y4mInfo second = parseY4m(readFile((dir / "rec.1.y4m").string()));
+	ASSERT_TRUE(second.valid);
+	EXPECT_EQ(second.width, 32);
+	EXPECT_EQ(second.height, 40);
+	EXPECT_EQ(second.rate, "25:1");
+	EXPECT_EQ(second.frames, 3);
+	const Y4mInfo third = parseY4m(readFile((dir / "rec.2.y4m").string()));
+	ASSERT_TRUE(third.valid);
+	EXPECT_EQ(third.rate, "30:1");
+	EXPECT_EQ(third.frames, 1);
+	EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir), {}), 3);
+
+	if (std::system("ffprobe -version > /dev/null 2>&1") == 0) {
+		const std::string probe = run("ffprobe -v error -count_frames -select_streams v:0 -show_entries "
+					      "stream=nb_read_frames,width,height -of csv=p=0 '" + (dir / "rec.1.y4m").string() + "'");
+		EXPECT_EQ(probe, "32,40,3\n");
+	}
+	std::filesystem::remove_all(dir);
+}
+
+TEST(Y4mSink, AnExistingNumberedFileIsNeverOverwritten)
+{
+	const auto dir = freshDir("existing");
+	const std::string path = (dir / "rec.y4m").string();
+	std::ofstream(dir / "rec.1.y4m") << "someone else's bytes";
+	const FileFingerprint theirs = fingerprint((dir / "rec.1.y4m").string());
+
+	Y4mSink sink(path);
+	ASSERT_EQ(sink.open({ 16, 16 }, 25), "");
+	ASSERT_TRUE(sink.write(pattern({ 16, 16 }, 0), 0));
+	ASSERT_EQ(sink.open({ 32, 16 }, 25), "");
+	EXPECT_EQ(sink.currentPath(), (dir / "rec.2.y4m").string());
+	ASSERT_TRUE(sink.write(pattern({ 32, 16 }, 1), 1));
+	sink.close();
+	EXPECT_EQ(fingerprint((dir / "rec.1.y4m").string()), theirs);
+	EXPECT_EQ(parseY4m(readFile((dir / "rec.2.y4m").string())).frames, 1);
+
+	/* An open() after close() does not truncate what this sink wrote either: the next free number. */
+	const FileFingerprint ours = fingerprint(path);
+	ASSERT_EQ(sink.open({ 16, 16 }, 25), "");
+	EXPECT_EQ(sink.currentPath(), (dir / "rec.3.y4m").string());
+	sink.close();
+	EXPECT_EQ(fingerprint(path), ours);
+	std::filesystem::remove_all(dir);
+}
+
+TEST(Y4mSink, PathWithoutExtensionGetsTheNumberAppended)
+{
+	const auto dir = freshDir("noext");
+	Y4mSink sink((dir / "recording").string());
+	ASSERT_EQ(sink.open({ 16, 16 }, 25), "");
+	ASSERT_EQ(sink.open({ 16, 32 }, 25), "");
+	EXPECT_EQ(sink.currentPath(), (dir / "recording.1").string());
+	Y4mSink dotted((dir / "a.b.y4m").string());
+	ASSERT_EQ(dotted.open({ 16, 16 }, 25), "");
+	ASSERT_EQ(dotted.open({ 16, 32 }, 25), "");
+	EXPECT_EQ(dotted.currentPath(), (dir / "a.b.1.y4m").string());
+	std::filesystem::remove_all(dir);
+}
+
+TEST(Y4mSink, AStreamLetterboxesLaterSizesIntoItsFirst)
+{
+	/* stdout itself, in a child whose stdout is a file: the real "-" path. */
+	const auto dir = freshDir("stdout");
+	const std::string out = (dir / "stdout.y4m").string();
+	const pid_t pid = fork();
+	ASSERT_GE(pid, 0);
+	if (pid == 0) {
+		const int fd = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+		if (fd < 0 || dup2(fd, STDOUT_FILENO) < 0)
+			_exit(2);
+		Y4mSink sink("-");
+		bool ok = sink.open({ 64, 48 }, 25).empty();
+		ok = ok && sink.write(pattern({ 64, 48 }, 0), 0) && sink.write(pattern({ 64, 48 }, 1), 1);
+		/* Taller: bars left and right. */
+		ok = ok && sink.open({ 32, 48 }, 25).empty();
+		ok = ok && sink.write(cv::Mat(48, 32, CV_8UC3, cv::Scalar(255, 255, 255)), 2);
+		ok = ok && !sink.write(pattern({ 64, 48 }, 3), 3);
+		/* Another rate and an odd size: still the one stream. */
+		ok = ok && sink.open({ 101, 37 }, 30).empty();
+		ok = ok && sink.write(pattern({ 101, 37 }, 4), 4);
+		ok = ok && sink.open({ 64, 48 }, 25).empty();
+		ok = ok && sink.write(pattern({ 64, 48 }, 5), 5);
+		sink.close();
+		_exit(ok ? 0 : 1);
+	}
+	int status = 0;
+	ASSERT_EQ(waitpid(pid, &status, 0), pid);
+	ASSERT_TRUE(WIFEXITED(status));
+	ASSERT_EQ(WEXITSTATUS(status), 0);
+
+	const std::string data = readFile(out);
+	const Y4mInfo info = parseY4m(data);
+	ASSERT_TRUE(info.valid) << "not one well-formed stream";
+	EXPECT_EQ(info.width, 64);
+	EXPECT_EQ(info.height, 48);
+	EXPECT_EQ(info.rate, "25:1");
+	EXPECT_EQ(info.frames, 5);
+	EXPECT_EQ(data.find("YUV4MPEG2", 1), std::string::npos) << "a second header mid-stream";
+
+	/* Frame 2 (the third record): white 32x48 centred in 64x48, black (Y 16) bars of 16 columns. */
+	const std::size_t frameBytes = 6 + 64 * 48 * 3 / 2;
+	const auto *y = reinterpret_cast<const uint8_t *>(data.data() + info.firstFrameAt + 2 * frameBytes + 6);
+	for (int row : { 0, 24, 47 }) {
+		EXPECT_EQ(y[row * 64 + 2], 16) << "left bar, row " << row;
+		EXPECT_EQ(y[row * 64 + 61], 16) << "right bar, row " << row;
+		EXPECT_EQ(y[row * 64 + 32], 235) << "picture, row " << row;
+	}
+	/* Frame 5 is back at the stream's own size: exactly what a plain write gives. */
+	cv::Mat expect;
+	cv::cvtColor(pattern({ 64, 48 }, 5), expect, cv::COLOR_BGR2YUV_I420);
+	EXPECT_EQ(0, std::memcmp(data.data() + info.firstFrameAt + 4 * frameBytes + 6, expect.data, frameBytes - 6));
+
+	if (std::system("ffprobe -version > /dev/null 2>&1") == 0) {
+		const std::string probe = run("ffprobe -v error -count_frames -select_streams v:0 -show_entries "
+					      "stream=nb_read_frames,width,height -of csv=p=0 '" + out + "'");
+		EXPECT_EQ(probe, "64,48,5\n");
+	}
+	std::filesystem::remove_all(dir);
+}
+
+TEST(Y4mSink, ACallersDescriptorIsAStreamToo)
+{
+	int fds[2];
+	ASSERT_EQ(pipe(fds), 0);
+	auto sink = Y4mSink::forDescriptor(fds[1], "pipe");
+	ASSERT_EQ(sink->open({ 16, 16 }, 25), "");
+	ASSERT_TRUE(sink->write(pattern({ 16, 16 }, 0), 0));
+	ASSERT_EQ(sink->open({ 32, 16 }, 25), "");
+	ASSERT_TRUE(sink->write(pattern({ 32, 16 }, 1), 1));
+	sink->close();
+	::close(fds[1]);
+	std::string data;
+	char buf[4096];
+	ssize_t n;
+	while ((n = ::read(fds[0], buf, sizeof(buf))) > 0)
+		data.append(buf, static_cast<std::size_t>(n));
+	::close(fds[0]);
+	const Y4mInfo info = parseY4m(data);
+	ASSERT_TRUE(info.valid);
+	EXPECT_EQ(info.width, 16);
+	EXPECT_EQ(info.frames, 2);
+	EXPECT_FALSE(std::filesystem::exists("pipe.1")) << "a descriptor sink never makes files";
 }
