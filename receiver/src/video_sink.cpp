@@ -21,6 +21,7 @@
 #include "facewire/common/log.h"
 #include "facewire/receiver/y4m_sink.h"
 #include "fd_write.h"
+#include "numbered_file.h"
 
 extern char **environ;
 
@@ -76,20 +77,44 @@ std::optional<std::vector<std::string>> VideoSink::encoderArgs(const std::string
 
 std::string VideoSink::open(cv::Size size, double fps)
 {
-	error_.clear();
-	if (pid_ >= 0)
-		return error_ = fmt::format("video:{}: already open", path_);
 	const auto codec = encoderArgs(path_);
 	if (!codec)
 		return error_ = fmt::format("video:{}: unknown extension (use .mp4, .mkv, .mov, .webm or .avi)", path_);
 	if (size.width <= 0 || size.height <= 0)
 		return error_ = fmt::format("video:{}: bad frame size {}x{}", path_, size.width, size.height);
+	const auto rate = Y4mSink::fpsFraction(fps);
+	if (pid_ >= 0) {
+		if (size == size_ && rate == rate_)
+			return {};
+		/* ffmpeg writes the container's index at EOF: finish this file whole, then a new one for the new size. */
+		FW_LOG(Sink, info, "video:{}: {}x{} at {}:{} now, finishing {}", path_, size.width, size.height,
+		       rate.first, rate.second, currentPath_);
+		close();
+	}
+	error_.clear();
+
+	std::string output = path_;
+	bool reserved = false;
+	if (madePath_) {
+		/* Reserve the name with O_EXCL: an existing file is never handed to ffmpeg -y. */
+		auto created = detail::createNextNumbered(path_);
+		if (!created)
+			return error_ = fmt::format("video:{}: {}", path_, created.error());
+		::close(created->fd);
+		output = created->path;
+		reserved = true;
+		FW_LOG(Sink, info, "video:{}: continuing in {}", path_, output);
+	}
 
 	int fds[2];
-	if (pipe2(fds, O_CLOEXEC) != 0)
-		return error_ = fmt::format("video:{}: pipe: {}", path_, std::strerror(errno));
+	if (pipe2(fds, O_CLOEXEC) != 0) {
+		error_ = fmt::format("video:{}: pipe: {}", path_, std::strerror(errno));
+		if (reserved)
+			::unlink(output.c_str()); /* still the empty file we made */
+		return error_;
+	}
 
-	const auto [num, den] = Y4mSink::fpsFraction(fps);
+	const auto [num, den] = rate;
 	std::vector<std::string> args = {
 		"ffmpeg", "-hide_banner", "-nostats", "-loglevel", "error", "-y",
 		"-f", "rawvideo", "-pix_fmt", "bgr24", "-s", fmt::format("{}x{}", size.width, size.height),
@@ -97,7 +122,7 @@ std::string VideoSink::open(cv::Size size, double fps)
 		"-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2",
 	};
 	args.insert(args.end(), codec->begin(), codec->end());
-	args.push_back(path_);
+	args.push_back(output);
 	std::vector<char *> argv;
 	for (auto &a : args)
 		argv.push_back(a.data());
@@ -113,11 +138,16 @@ std::string VideoSink::open(cv::Size size, double fps)
 	::close(fds[0]);
 	if (ret != 0) {
 		::close(fds[1]);
+		if (reserved)
+			::unlink(output.c_str());
 		return error_ = fmt::format("video:{}: cannot run ffmpeg: {}", path_, std::strerror(ret));
 	}
 	pid_ = pid;
 	pipe_ = fds[1];
 	size_ = size;
+	rate_ = rate;
+	madePath_ = true;
+	currentPath_ = output;
 	return {};
 }
 
@@ -131,7 +161,7 @@ bool VideoSink::write(const cv::Mat &bgr, int64_t frame)
 		src = &packed_;
 	}
 	if (!detail::writeAll(pipe_, src->data, src->total() * src->elemSize())) {
-		error_ = fmt::format("video:{}: frame {}: ffmpeg stopped reading: {}", path_, frame,
+		error_ = fmt::format("video:{}: frame {}: ffmpeg stopped reading: {}", currentPath_, frame,
 				     std::strerror(errno));
 		FW_LOG(Sink, warn, "{}", error_);
 		return false;
@@ -157,11 +187,11 @@ void VideoSink::close()
 	if (r == 0) {
 		::kill(pid_, SIGKILL);
 		waitpid(pid_, &status, 0);
-		error_ = fmt::format("video:{}: ffmpeg did not finish within {} ms, killed", path_, kCloseTimeoutMs);
+		error_ = fmt::format("video:{}: ffmpeg did not finish within {} ms, killed", currentPath_, kCloseTimeoutMs);
 	} else if (r < 0) {
-		error_ = fmt::format("video:{}: waitpid: {}", path_, std::strerror(errno));
+		error_ = fmt::format("video:{}: waitpid: {}", currentPath_, std::strerror(errno));
 	} else if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-		error_ = fmt::format("video:{}: {}", path_, describeStatus(status));
+		error_ = fmt::format("video:{}: {}", currentPath_, describeStatus(status));
 	}
 	pid_ = -1;
 	if (!error_.empty())
