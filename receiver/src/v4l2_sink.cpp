@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "facewire/common/letterbox.h"
 #include "facewire/common/log.h"
 #include "facewire/common/pixel_format_conversion.h"
 
@@ -50,6 +51,14 @@ std::string V4l2Sink::open(cv::Size size, double fps)
 		return fmt::format("v4l2:{}: no device", path_);
 	if (size.width <= 0 || size.height <= 0)
 		return fmt::format("v4l2:{}: bad frame size {}x{}", path_, size.width, size.height);
+	if (open_) {
+		/* Apps reading the webcam negotiated its format once: keep it, fit the new frames into it. */
+		if (size != inSize_ && size != firstInSize_)
+			FW_LOG(Sink, info, "v4l2:{}: frames of {}x{} letterboxed into the device's {}x{}", path_,
+			       size.width, size.height, outSize_.width, outSize_.height);
+		inSize_ = size;
+		return {};
+	}
 	if (std::string err = device_->open(path_); !err.empty())
 		return "v4l2:" + err;
 
@@ -92,6 +101,7 @@ std::string V4l2Sink::open(cv::Size size, double fps)
 	format_.sizeImage = static_cast<uint32_t>(std::max<std::size_t>(format_.sizeImage, need));
 	buffer_.assign(format_.sizeImage, 0);
 	inSize_ = size;
+	firstInSize_ = size;
 	outSize_ = { format_.width, format_.height };
 	open_ = true;
 	if (outSize_ != size)
@@ -145,7 +155,13 @@ bool V4l2Sink::write(const cv::Mat &bgr, int64_t frame)
 	if (!open_ || bgr.type() != CV_8UC3 || bgr.size() != inSize_)
 		return false;
 	const cv::Mat *src = &bgr;
-	if (outSize_ != inSize_) {
+	if (inSize_ != firstInSize_ && inSize_ != outSize_) {
+		/* A later session's size: whole, on black bars, in the format the readers have. */
+		common::letterbox(bgr, outSize_, resized_);
+		if (resized_.empty())
+			return false;
+		src = &resized_;
+	} else if (outSize_ != inSize_) {
 		const bool down = outSize_.area() < inSize_.area();
 		cv::resize(bgr, resized_, outSize_, 0, 0, down ? cv::INTER_AREA : cv::INTER_LINEAR);
 		src = &resized_;

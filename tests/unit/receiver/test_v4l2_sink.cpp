@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* V4l2Sink against a fake v4l2loopback: negotiation, resizing, packing, mid-stream failure; real device skipped when absent. */
+/* V4l2Sink against a fake v4l2loopback: negotiation, resizing, packing, mid-stream failure, letterboxed re-opens; real device skipped when absent. */
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -208,6 +208,39 @@ TEST(V4l2Sink, OpenErrorAndMidStreamFailure)
 	EXPECT_TRUE(s2.write(f, 2));
 	EXPECT_FALSE(s2.write(f, 3));
 	EXPECT_EQ(frames.size(), 3u);
+}
+
+TEST(V4l2Sink, ReopenKeepsTheFormatAndLetterboxes)
+{
+	std::vector<std::vector<uint8_t>> frames;
+	auto device = std::make_unique<FakeV4l2Device>(FakeV4l2Device::Behaviour{}, &frames);
+	FakeV4l2Device *fake = device.get();
+	V4l2Sink sink("/dev/video42", std::move(device));
+	ASSERT_EQ(sink.open({ 64, 48 }, 25), "");
+	const cv::Mat first = colourFrame({ 64, 48 });
+	ASSERT_TRUE(sink.write(first, 0));
+
+	/* A later, taller session: no renegotiation (apps are reading), the frame fits in 64x48 with side bars. */
+	ASSERT_EQ(sink.open({ 32, 48 }, 30), "");
+	EXPECT_EQ(fake->setFormatCalls, 1);
+	EXPECT_EQ(sink.format().width, 64);
+	EXPECT_EQ(sink.format().height, 48);
+	EXPECT_FALSE(sink.write(first, 1)) << "the old size is not taken any more";
+	ASSERT_TRUE(sink.write(cv::Mat(48, 32, CV_8UC3, cv::Scalar(255, 255, 255)), 2));
+	ASSERT_EQ(frames.size(), 2u);
+	ASSERT_EQ(frames[1].size(), 64u * 48 * 3 / 2) << "still the first format's frame";
+	for (int row : { 0, 24, 47 }) {
+		EXPECT_EQ(frames[1][row * 64 + 3], 16) << "left bar (black), row " << row;
+		EXPECT_EQ(frames[1][row * 64 + 60], 16) << "right bar, row " << row;
+		EXPECT_EQ(frames[1][row * 64 + 32], 235) << "picture (white), row " << row;
+	}
+
+	/* Back to the first size: exactly the bytes the first session gave. */
+	ASSERT_EQ(sink.open({ 64, 48 }, 25), "");
+	ASSERT_TRUE(sink.write(first, 3));
+	ASSERT_EQ(frames.size(), 3u);
+	EXPECT_EQ(frames[2], frames[0]);
+	EXPECT_EQ(fake->setFormatCalls, 1);
 }
 
 TEST(V4l2Device, RealDeviceErrors)

@@ -22,11 +22,18 @@ namespace facewire::receiver {
  * and an odd or empty size is refused. Colours: BT.601 limited range (what
  * webcams send). YUYV takes each chroma row of the I420 for two lines.
  *
+ * A second open() (a later session, see frame_sink.h) keeps the device and
+ * its format: apps that read the webcam cannot follow a format change, so
+ * frames of the first size go on as before and frames of any other size
+ * are letterboxed (common/letterbox.h: whole, centred, black bars) into the
+ * format negotiated at the first open().
+ *
  * The sink owns its device; copying is disabled.
  */
 class V4l2Sink : public FrameSink
 {
 public:
+	/* v4l2:PATH; a later size is letterboxed into the first one's format. */
 	V4l2Sink(std::string path, std::unique_ptr<V4l2Device> device);
 	~V4l2Sink() override;
 	V4l2Sink(const V4l2Sink &) = delete;
@@ -47,7 +54,9 @@ private:
 	std::string path_;
 	std::unique_ptr<V4l2Device> device_;
 	V4l2Format format_;
+	/* The size write() takes now, the one the format was negotiated for, and the device's. */
 	cv::Size inSize_;
+	cv::Size firstInSize_;
 	cv::Size outSize_;
 	bool open_ = false;
 	cv::Mat resized_;
