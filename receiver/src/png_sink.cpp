@@ -48,6 +48,11 @@ bool PngSink::write(const cv::Mat &bgr, int64_t frame)
 {
 	if (!open_ || bgr.type() != CV_8UC3 || bgr.size() != size_)
 		return false;
+	/* Names follow frame numbers, so a number at or below one written already would overwrite that file. */
+	if (frame <= lastFrame_) {
+		FW_LOG(Sink, warn, "png:{}: frame {} after {}: refused, it would overwrite", dir_, frame, lastFrame_);
+		return false;
+	}
 	/* imencode + our own write: errors come back as errno, not as an exception from imwrite. */
 	try {
 		if (!cv::imencode(".png", bgr, encoded_, { cv::IMWRITE_PNG_COMPRESSION, 1 }))
@@ -62,6 +67,7 @@ bool PngSink::write(const cv::Mat &bgr, int64_t frame)
 		FW_LOG(Sink, warn, "png:{}: {}", path, std::strerror(errno));
 		return false;
 	}
+	lastFrame_ = frame;
 	const bool ok = detail::writeAll(fd, encoded_.data(), encoded_.size());
 	const int err = errno;
 	if (::close(fd) != 0 || !ok) {

@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* PngSink: numbered lossless files; a directory that cannot be made is an open error. */
+/* PngSink: numbered lossless files; a directory that cannot be made is an open error; re-opens overwrite nothing. */
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -11,8 +11,11 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "facewire/receiver/png_sink.h"
+#include "file_fingerprint.h"
 
 using namespace facewire::receiver;
+using facewire::receiver::test_support::FileFingerprint;
+using facewire::receiver::test_support::fingerprint;
 
 TEST(PngSink, WritesNumberedLosslessFiles)
 {
@@ -45,4 +48,35 @@ TEST(PngSink, DirectoryThatCannotBeCreatedIsAnError)
 	EXPECT_NE(err.find("png:"), std::string::npos) << err;
 	EXPECT_FALSE(sink.write(cv::Mat(8, 8, CV_8UC3), 0));
 	std::filesystem::remove(file);
+}
+
+TEST(PngSink, AReopenOverwritesNothingWrittenBefore)
+{
+	const auto dir = std::filesystem::temp_directory_path() / ("facewire_png_reopen_" + std::to_string(getpid()));
+	std::filesystem::remove_all(dir);
+	PngSink sink(dir.string());
+	ASSERT_EQ(sink.open({ 40, 30 }, 25), "");
+	cv::Mat f(30, 40, CV_8UC3);
+	cv::randu(f, 0, 255);
+	for (int k = 0; k < 3; ++k)
+		ASSERT_TRUE(sink.write(f, k));
+	std::vector<FileFingerprint> before;
+	for (int k = 0; k < 3; ++k)
+		before.push_back(fingerprint(sink.pathOf(k)));
+
+	/* A later session of another size; the daemon's numbers go on increasing. */
+	ASSERT_EQ(sink.open({ 20, 16 }, 30), "");
+	const cv::Mat g(16, 20, CV_8UC3, cv::Scalar(9, 99, 199));
+	EXPECT_FALSE(sink.write(g, 2)) << "a number already written would overwrite its file";
+	EXPECT_FALSE(sink.write(g, 0));
+	ASSERT_TRUE(sink.write(g, 3));
+	ASSERT_TRUE(sink.write(g, 4));
+	sink.close();
+
+	for (int k = 0; k < 3; ++k)
+		EXPECT_EQ(fingerprint(sink.pathOf(k)), before[k]) << "frame " << k;
+	EXPECT_EQ(cv::imread(sink.pathOf(4)).size(), cv::Size(20, 16));
+	EXPECT_EQ(cv::norm(cv::imread(sink.pathOf(1)), f, cv::NORM_INF), 0);
+	EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir), {}), 5);
+	std::filesystem::remove_all(dir);
 }
