@@ -33,10 +33,17 @@ SinkResult ok(std::unique_ptr<FrameSink> sink)
 	return SinkResult(std::move(sink));
 }
 
+/*
+ * rest: HOST:PORT[/][?OPTION[&OPTION...]], HOST possibly [v6]; OPTION is
+ * host=NAME[:PORT] (repeatable: more names the Host header may carry) or
+ * token=TOKEN (once). Everything else is an error, so a misspelt option
+ * never silently leaves the preview open.
+ */
 SinkResult httpSink(const std::string &spec, const std::string &rest)
 {
-	/* rest: HOST:PORT[/], HOST possibly [v6]. */
-	std::string hostPort = rest;
+	const auto question = rest.find('?');
+	std::string hostPort = rest.substr(0, question);
+	const std::string query = question == std::string::npos ? std::string() : rest.substr(question + 1);
 	if (!hostPort.empty() && hostPort.back() == '/')
 		hostPort.pop_back();
 	std::string host, port;
@@ -59,12 +66,35 @@ SinkResult httpSink(const std::string &spec, const std::string &rest)
 	const auto [end, ec] = std::from_chars(port.data(), port.data() + port.size(), value);
 	if (port.empty() || ec != std::errc() || end != port.data() + port.size() || value > 65535)
 		return fail(spec, fmt::format("bad port '{}' (0-65535)", port));
-	if (!HttpPreviewSink::isLoopbackHost(host))
-		return fail(spec, fmt::format("'{}' is not a loopback address; the preview has no authentication, "
-					      "so it only listens on 127.0.0.1, ::1 or localhost", host));
 	HttpPreviewConfig config;
 	config.host = host;
 	config.port = static_cast<uint16_t>(value);
+
+	if (question != std::string::npos && query.empty())
+		return fail(spec, "empty options after '?'");
+	std::size_t at = 0;
+	while (at < query.size()) {
+		const auto amp = query.find('&', at);
+		const std::string option = query.substr(at, amp == std::string::npos ? std::string::npos : amp - at);
+		at = amp == std::string::npos ? query.size() : amp + 1;
+		const auto eq = option.find('=');
+		const std::string key = option.substr(0, eq);
+		const std::string val = eq == std::string::npos ? std::string() : option.substr(eq + 1);
+		if (key != "host" && key != "token")
+			return fail(spec, fmt::format("unknown option '{}' (host=NAME[:PORT], token=TOKEN)", key));
+		if (val.empty())
+			return fail(spec, fmt::format("option '{}' needs a value ({}=...)", key, key));
+		if (key == "host") {
+			config.allowedHosts.push_back(val);
+		} else {
+			if (config.token)
+				return fail(spec, "token given twice");
+			config.token = val;
+		}
+	}
+	/* Address, names, token and "a token off loopback" are the sink's rules: one place for them. */
+	if (std::string why = HttpPreviewSink::validate(config); !why.empty())
+		return fail(spec, why);
 	return ok(std::make_unique<HttpPreviewSink>(config));
 }
 
@@ -103,7 +133,7 @@ SinkResult createSink(const std::string &spec)
 		return ok(std::make_unique<V4l2Sink>(rest, createV4l2Device()));
 	}
 	if (scheme == "https")
-		return fail(spec, "https is not supported; the preview is plain http on loopback");
+		return fail(spec, "https is not supported; put a TLS reverse proxy in front (host= names it)");
 	return fail(spec, fmt::format("unknown sink '{}' (y4m, video, png, http, v4l2)", scheme));
 }
 
