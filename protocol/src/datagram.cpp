@@ -387,6 +387,8 @@ void encodeHeartbeat(ByteWriter &w, const Heartbeat &h)
 	w.u32(h.lost);
 	w.u32(h.clockFrame);
 	w.u64(h.clockTime);
+	w.u64(h.challenge);
+	w.u64(h.response);
 }
 
 Result<Message, DecodeError> decodeHeartbeat(ByteReader &r)
@@ -395,7 +397,7 @@ Result<Message, DecodeError> decodeHeartbeat(ByteReader &r)
 	uint8_t role;
 	if (!r.u8(role) || !r.u8(h.state) || !r.u16(h.fragmentsHeld) || !r.u32(h.lastFrame) ||
 	    !r.u32(h.echoSequence) || !r.u32(h.datagrams) || !r.u32(h.lost) || !r.u32(h.clockFrame) ||
-	    !r.u64(h.clockTime))
+	    !r.u64(h.clockTime) || !r.u64(h.challenge) || !r.u64(h.response))
 		return unexpected(DecodeError::Truncated);
 	h.role = static_cast<PeerRole>(role);
 	if (!heartbeatValid(h))

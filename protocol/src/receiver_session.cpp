@@ -23,14 +23,20 @@ ReceiverSession::ReceiverSession(const ReceiverConfig &config)
 {
 }
 
-void ReceiverSession::track(uint32_t session, uint32_t sequence, SessionTime now)
+void ReceiverSession::track(uint32_t session, PeerId peer, uint32_t sequence, SessionTime now)
 {
 	tracking_ = true;
 	active_ = false;
 	streamId_ = session;
+	senderPeer_ = peer;
+	budget_ = AmplificationBudget{};
+	challenge_ = pathToken(config_.challengeKey, peer, session);
+	senderToken_ = 0;
+	tokenSent_ = false;
+	wantSessionReply_ = false;
 	params_ = {};
 	started_ = now;
-	candidate_.reset();
+	lastAccepted_ = now;
 	window_.reset();
 	nextRelease_ = sequence;
 	held_.clear();
@@ -38,6 +44,7 @@ void ReceiverSession::track(uint32_t session, uint32_t sequence, SessionTime now
 	pending_.clear();
 	known_.clear();
 	firstFrame_.reset();
+	maxFrame_.reset();
 	wantIntra_ = false;
 	texture_ = TextureReassembler(config_.limits.maxTextureSize);
 	have_.clear();
@@ -46,7 +53,7 @@ void ReceiverSession::track(uint32_t session, uint32_t sequence, SessionTime now
 	anyFragment_ = false;
 	highestFragment_ = 0;
 	lastFragment_ = now;
-	joinedLate_ = sequence != 0;
+	joinedLate_ = true;
 	/* Speak up at once: the sender needs a HEARTBEAT before it repairs anything. */
 	lastHeartbeat_ = SessionTime{ INT64_MIN / 2 };
 }
@@ -60,7 +67,7 @@ void ReceiverSession::retire(uint32_t session)
 		retired_.pop_front();
 }
 
-std::vector<ReceiverEvent> ReceiverSession::onDatagram(std::span<const uint8_t> bytes, SessionTime now)
+std::vector<ReceiverEvent> ReceiverSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, SessionTime now)
 {
 	std::vector<ReceiverEvent> events;
 	auto d = decodeDatagram(bytes, config_.limits);
@@ -68,6 +75,7 @@ std::vector<ReceiverEvent> ReceiverSession::onDatagram(std::span<const uint8_t> 
 		stats_.malformed[static_cast<uint8_t>(d.error()) & 15]++;
 		stats_.malformedTotal++;
 		stats_.received.add(MessageType{ 0 }, bytes.size(), config_.ipHeaderSize);
+		verdict_ = DatagramVerdict::Malformed;
 		return events;
 	}
 	const MessageType type = messageType(d->message);
@@ -77,6 +85,7 @@ std::vector<ReceiverEvent> ReceiverSession::onDatagram(std::span<const uint8_t> 
 				(type == MessageType::Heartbeat && std::get<Heartbeat>(d->message).role == PeerRole::Sender);
 	if (!fromSender) {
 		stats_.unexpected++;
+		verdict_ = DatagramVerdict::Unexpected;
 		return events;
 	}
 
@@ -84,23 +93,29 @@ std::vector<ReceiverEvent> ReceiverSession::onDatagram(std::span<const uint8_t> 
 	const uint32_t sequence = d->header.sequence;
 	if (std::find(retired_.begin(), retired_.end(), session) != retired_.end()) {
 		stats_.staleSession++;
+		verdict_ = DatagramVerdict::Stale;
 		return events;
 	}
-	if (!tracking_) {
-		track(session, sequence, now);
-	} else if (session != streamId_) {
-		/* A SESSION of a new id is a new sender; data alone is, once ours fell silent. */
-		const bool silent = now - lastAccepted_ > config_.sessionTimeout;
-		if (type != MessageType::Session && !silent) {
-			stats_.otherSession++;
-			candidate_ = session;
-			return events;
-		}
-		if (active_)
-			retire(streamId_);
-		flushHeld(now, events, true);
-		track(session, sequence, now);
+	if (!tracking_ && !config_.requireFresh) {
+		/* Nothing to protect yet: the first sender heard is followed (and must still prove its path). */
+		track(session, from, sequence, now);
+		/* Seen from its SESSION on: the texture pass is likely just starting. */
+		joinedLate_ = type != MessageType::Session;
+	} else if (!tracking_ || session != streamId_ || from != senderPeer_) {
+		/*
+		 * Another session, or ours from another address: never acted on
+		 * while ours is live. Watched, challenged, and let in only once it
+		 * proved itself and ours fell silent (docs/protocol.md, "Threats").
+		 */
+		if (tracking_ && session == streamId_)
+			stats_.wrongAddress++;
+		verdict_ = DatagramVerdict::Candidate;
+		onCandidate(from, *d, bytes.size(), now);
+		maybeTakeOver(now, events);
+		return events;
 	}
+	budget_.onReceived(bytes.size());
+	verdict_ = DatagramVerdict::Accepted;
 
 	SequenceVerdict v = window_.accept(sequence);
 	if (v == SequenceVerdict::TooFar && now - lastAccepted_ > config_.sessionTimeout) {
@@ -111,9 +126,9 @@ std::vector<ReceiverEvent> ReceiverSession::onDatagram(std::span<const uint8_t> 
 		v = window_.accept(sequence);
 	}
 	switch (v) {
-	case SequenceVerdict::Duplicate: stats_.duplicates++; return events;
-	case SequenceVerdict::TooOld: stats_.tooOld++; return events;
-	case SequenceVerdict::TooFar: stats_.tooFar++; return events;
+	case SequenceVerdict::Duplicate: stats_.duplicates++; verdict_ = DatagramVerdict::Refused; return events;
+	case SequenceVerdict::TooOld: stats_.tooOld++; verdict_ = DatagramVerdict::Refused; return events;
+	case SequenceVerdict::TooFar: stats_.tooFar++; verdict_ = DatagramVerdict::Refused; return events;
 	case SequenceVerdict::Late: stats_.reordered++; break;
 	case SequenceVerdict::Ahead: break;
 	}
@@ -187,12 +202,19 @@ void ReceiverSession::release(Datagram &d, SessionTime now, std::vector<Receiver
 				stats_.textureErrors++;
 			return;
 		}
+		if (!sessionWithinLimits(*s)) {
+			stats_.sessionsRefused++;
+			verdict_ = DatagramVerdict::Refused;
+			return;
+		}
 		if (!texture_.begin(*s)) {
 			stats_.textureErrors++;
 			return;
 		}
 		active_ = true;
 		params_ = *s;
+		if (maxFrame_ && *maxFrame_ == s->baseFrame)
+			anchorFromBase_ = true;
 		stats_.sessionsStarted++;
 		have_.assign(s->fragmentCount, false);
 		nackCount_.assign(s->fragmentCount, 0);
@@ -209,7 +231,12 @@ void ReceiverSession::release(Datagram &d, SessionTime now, std::vector<Receiver
 		return;
 	}
 	if (auto *k = std::get_if<KeyframeMessage>(&d.message)) {
-		onKeyframe(*k, events);
+		if (!frameWithinWindow(k->records.front().frame, now)) {
+			stats_.framesOutOfWindow++;
+			verdict_ = DatagramVerdict::Refused;
+			return;
+		}
+		onKeyframe(*k, now, events);
 		return;
 	}
 	if (auto *b = std::get_if<Bye>(&d.message)) {
@@ -220,10 +247,187 @@ void ReceiverSession::release(Datagram &d, SessionTime now, std::vector<Receiver
 		held_.clear();
 		return;
 	}
-	/* A sender's HEARTBEAT: liveness (already counted), and maybe its capture clock. */
-	if (auto *h = std::get_if<Heartbeat>(&d.message); h && h->clockTime != 0)
-		events.push_back(ClockReport{ h->clockFrame, h->clockTime });
+	if (auto *h = std::get_if<Heartbeat>(&d.message))
+		onSenderHeartbeat(*h, now, events);
 }
+
+/* A sender's HEARTBEAT: liveness (already counted), our challenge echoed, its token, maybe its clock. */
+void ReceiverSession::onSenderHeartbeat(const Heartbeat &h, SessionTime now, std::vector<ReceiverEvent> &events)
+{
+	(void)now;
+	if (h.response == challenge_ && !budget_.validated()) {
+		budget_.validate();
+		stats_.validations++;
+	}
+	if (h.challenge != 0 && h.challenge != senderToken_) {
+		/* Echo it at once: until then the sender repairs nothing for us. */
+		senderToken_ = h.challenge;
+		tokenSent_ = false;
+		lastHeartbeat_ = SessionTime{ INT64_MIN / 2 };
+		/* A request refused before the handshake is worth asking again right behind it. */
+		if (!active_ || wantSessionReply_)
+			lastSessionRequest_ = SessionTime{ INT64_MIN / 2 };
+	}
+	if (h.clockTime != 0)
+		events.push_back(ClockReport{ h.clockFrame, h.clockTime });
+}
+
+bool ReceiverSession::sessionWithinLimits(const SessionParams &s) const
+{
+	const uint64_t pixels = uint64_t{ s.width } * s.height;
+	const double fps = s.frameRateDen ? double(s.frameRateNum) / double(s.frameRateDen) : 0.0;
+	return pixels <= config_.maxPixels && fps >= config_.minFps && fps <= config_.maxFps;
+}
+
+/*
+ * Frame numbers run at the stream's rate: a keyframe may not name a frame
+ * further ahead of the first one than the time since then (plus a lead)
+ * allows, or one datagram could make playout render millions of frames.
+ */
+bool ReceiverSession::frameWithinWindow(uint32_t frame, SessionTime now) const
+{
+	if (!maxFrame_ || anchorFromBase_ || frame <= *maxFrame_)
+		return true;
+	const double fps = active_ && params_.frameRateDen
+		? double(params_.frameRateNum) / double(params_.frameRateDen) : config_.maxFps;
+	const double seconds = std::chrono::duration<double>(now - maxFrameAt_ + config_.frameLead).count();
+	return double(frame - *maxFrame_) <= seconds * std::min(fps, config_.maxFps);
+}
+
+bool ReceiverSession::clockFresh(const Heartbeat &h, SessionTime now) const
+{
+	if (config_.wallClockAtZero == 0 || h.clockTime == 0)
+		return false;
+	const double wallNow = double(config_.wallClockAtZero) + double(std::chrono::duration_cast<std::chrono::microseconds>(now).count());
+	const double skew = double(std::chrono::duration_cast<std::chrono::microseconds>(config_.maxClockSkew).count());
+	return std::abs(wallNow - double(h.clockTime)) <= skew;
+}
+
+/* ---- newcomers ----------------------------------------------------------- */
+
+void ReceiverSession::onUnreadable(PeerId from, uint32_t session, std::size_t size, SessionTime now)
+{
+	if (std::find(retired_.begin(), retired_.end(), session) != retired_.end()) {
+		stats_.staleSession++;
+		return;
+	}
+	Candidate &c = candidate(from, session, 0, now);
+	c.lastSeen = now;
+	c.budget.onReceived(size);
+	c.wantSession = true;
+}
+
+/* The newcomer (session, from), watched from now on; a full table makes room by the stalest unproven one. */
+ReceiverSession::Candidate &ReceiverSession::candidate(PeerId from, uint32_t session, uint32_t sequence, SessionTime now)
+{
+	auto it = std::find_if(candidates_.begin(), candidates_.end(),
+			       [&](const Candidate &c) { return c.session == session && c.peer == from; });
+	if (it == candidates_.end()) {
+		if (candidates_.size() >= std::max<std::size_t>(config_.maxCandidates, 1)) {
+			/* The stalest unproven one goes first: a flood of forgeries cannot push out a proven sender. */
+			auto victim = candidates_.end();
+			for (auto c = candidates_.begin(); c != candidates_.end(); ++c)
+				if (!proven(*c) && (victim == candidates_.end() || c->lastSeen < victim->lastSeen))
+					victim = c;
+			if (victim == candidates_.end())
+				victim = std::min_element(candidates_.begin(), candidates_.end(),
+							  [](const Candidate &a, const Candidate &b) { return a.lastSeen < b.lastSeen; });
+			candidates_.erase(victim);
+			stats_.candidatesEvicted++;
+		}
+		Candidate c;
+		c.session = session;
+		c.peer = from;
+		c.firstSeen = now;
+		c.challenge = pathToken(config_.challengeKey, from, session);
+		c.newestSequence = sequence;
+		candidates_.push_back(std::move(c));
+		stats_.candidates++;
+		it = candidates_.end() - 1;
+	}
+	return *it;
+}
+
+void ReceiverSession::onCandidate(PeerId from, Datagram &d, std::size_t size, SessionTime now)
+{
+	Candidate &c = candidate(from, d.header.session, d.header.sequence, now);
+	auto it = candidates_.begin() + (&c - candidates_.data());
+	c.wantSession = false;
+	c.lastSeen = now;
+	c.budget.onReceived(size);
+	if (!c.anySequence || distance(c.newestSequence, d.header.sequence) > 0)
+		c.newestSequence = d.header.sequence;
+	c.anySequence = true;
+	if (std::holds_alternative<SessionParams>(d.message)) {
+		c.sessionMessage = std::move(d);
+		return;
+	}
+	if (std::holds_alternative<Bye>(d.message)) {
+		candidates_.erase(it);
+		return;
+	}
+	if (auto *h = std::get_if<Heartbeat>(&d.message)) {
+		if (h->response == c.challenge && !c.budget.validated()) {
+			c.budget.validate();
+			stats_.validations++;
+		}
+		if (h->challenge != 0 && h->challenge != c.token) {
+			c.token = h->challenge;
+			c.tokenSent = false;
+			c.lastHeartbeat = SessionTime{ INT64_MIN / 2 };
+		}
+		if (h->clockTime != 0) {
+			if (clockFresh(*h, now))
+				c.fresh = true;
+			else
+				stats_.notFresh++;
+		}
+	}
+}
+
+/*
+ * With a way back, proof is our challenge echoed (the address receives,
+ * and now: the challenge is new each run). Without one, plain mode has
+ * nothing to prove with; the secure mode takes a clock report within the
+ * skew (a recording is old).
+ */
+bool ReceiverSession::proven(const Candidate &c) const
+{
+	if (config_.returnPath)
+		return c.budget.validated();
+	return !config_.requireFresh || c.fresh;
+}
+
+void ReceiverSession::maybeTakeOver(SessionTime now, std::vector<ReceiverEvent> &events)
+{
+	std::erase_if(candidates_, [&](const Candidate &c) { return now - c.lastSeen > config_.sessionTimeout; });
+	if (tracking_ && now - lastAccepted_ < config_.takeoverSilence)
+		return;
+	auto best = candidates_.end();
+	for (auto c = candidates_.begin(); c != candidates_.end(); ++c)
+		if (c->anySequence && proven(*c) && now - c->lastSeen <= config_.candidateLive &&
+		    (best == candidates_.end() || c->lastSeen > best->lastSeen))
+			best = c;
+	if (best == candidates_.end())
+		return;
+
+	Candidate c = std::move(*best);
+	candidates_.erase(best);
+	/* The silent one is not retired: if it comes back it is a newcomer like any other. */
+	flushHeld(now, events, true);
+	track(c.session, c.peer, c.newestSequence + 1, now);
+	started_ = c.firstSeen;
+	budget_ = c.budget;
+	senderToken_ = c.token;
+	tokenSent_ = c.tokenSent;
+	stats_.takeovers++;
+	window_.accept(c.newestSequence);
+	/* Its SESSION was seen while it waited; ask again for the base frame's keyframe that came with it. */
+	wantSessionReply_ = config_.returnPath;
+	if (c.sessionMessage)
+		release(*c.sessionMessage, now, events);
+}
+
 
 void ReceiverSession::onFragment(const TextureFragment &f, SessionTime now, std::vector<ReceiverEvent> &events)
 {
@@ -252,7 +456,7 @@ void ReceiverSession::onFragment(const TextureFragment &f, SessionTime now, std:
 	}
 }
 
-void ReceiverSession::onKeyframe(const KeyframeMessage &m, std::vector<ReceiverEvent> &events)
+void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std::vector<ReceiverEvent> &events)
 {
 	/* Every frame a record names (its own and its reference) was a keyframe the sender sent. */
 	const uint32_t oldest = m.records.back().frame;
@@ -276,6 +480,17 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, std::vector<ReceiverE
 	} else {
 		for (const KeyframeRecord &k : *r) {
 			stats_.keyframesReceived++;
+			/*
+			 * The base frame's record comes again and again, late: it says
+			 * little of where the stream is, so it anchors only an empty
+			 * window, and the first other record re-anchors it freely.
+			 */
+			const bool base = active_ && k.frame == params_.baseFrame;
+			if (!maxFrame_ || (anchorFromBase_ && !base) || k.frame > *maxFrame_) {
+				maxFrame_ = k.frame;
+				maxFrameAt_ = now;
+				anchorFromBase_ = base;
+			}
 			if (k.frame != m.records.front().frame)
 				stats_.keyframesRecovered++;
 			auto it = known_.find(k.frame);
@@ -306,22 +521,37 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, std::vector<ReceiverE
 
 /* ---- return path -------------------------------------------------------- */
 
-std::optional<Outgoing> ReceiverSession::encode(uint32_t session, const Message &m)
+bool ReceiverSession::send(ReceiverPoll &out, PeerId peer, AmplificationBudget &budget, uint32_t session,
+			   const Message &m)
 {
 	auto bytes = encodeDatagram({ 0, session, sequence_ }, m);
 	if (!bytes)
-		return std::nullopt;
-	return Outgoing{ std::move(*bytes), std::nullopt, messageType(m) };
+		return false;
+	if (!budget.allows(bytes->size())) {
+		stats_.amplificationLimited++;
+		return false;
+	}
+	budget.onSent(bytes->size());
+	sequence_++;
+	const MessageType type = messageType(m);
+	stats_.sent.add(type, bytes->size(), config_.ipHeaderSize);
+	out.send.push_back(Outgoing{ std::move(*bytes), peer, type });
+	return true;
 }
 
-void ReceiverSession::send(ReceiverPoll &out, uint32_t session, const Message &m)
+Heartbeat ReceiverSession::heartbeat() const
 {
-	auto o = encode(session, m);
-	if (!o)
-		return;
-	sequence_++;
-	stats_.sent.add(o->type, o->bytes.size(), config_.ipHeaderSize);
-	out.send.push_back(std::move(*o));
+	Heartbeat h;
+	h.role = PeerRole::Receiver;
+	h.state = (active_ ? kStateHasSession : 0) | (texture_.complete() ? kStateTextureComplete : 0);
+	h.fragmentsHeld = texture_.receivedCount();
+	h.lastFrame = rendered_;
+	h.echoSequence = window_.newest();
+	h.datagrams = static_cast<uint32_t>(stats_.received.total().datagrams);
+	h.lost = static_cast<uint32_t>(window_.lost());
+	h.challenge = challenge_;
+	h.response = senderToken_;
+	return h;
 }
 
 /* Missing fragments worth asking for now, as ranges; exhausted when none has NACKs left. */
@@ -333,7 +563,7 @@ std::optional<Nack> ReceiverSession::dueNack(SessionTime now, bool &exhausted)
 	 * that joined late asks at once for everything it lacks (the sender
 	 * leaves out what its running pass is still going to send).
 	 */
-	const bool lateAndEmpty = joinedLate_ && !anyFragment_;
+	const bool lateAndEmpty = !anyFragment_ && (joinedLate_ || now - lastFragment_ >= config_.lateJoinGrace);
 	if (!anyFragment_ && !lateAndEmpty && now - lastFragment_ < config_.textureStall) {
 		exhausted = false;
 		return std::nullopt;
@@ -369,42 +599,56 @@ ReceiverPoll ReceiverSession::poll(SessionTime now)
 {
 	ReceiverPoll out;
 	flushHeld(now, out.events, false);
-	if (!config_.returnPath || !tracking_)
+	maybeTakeOver(now, out.events);
+	if (!config_.returnPath)
+		return out;
+
+	/* Newcomers: our challenge, and their token back once they sent one. Within their 3x budget. */
+	for (Candidate &c : candidates_) {
+		if (!c.anySequence || now - c.lastHeartbeat < config_.heartbeatInterval)
+			continue;
+		Heartbeat h;
+		h.role = PeerRole::Receiver;
+		h.echoSequence = c.newestSequence;
+		h.challenge = c.challenge;
+		h.response = c.token;
+		if (send(out, c.peer, c.budget, c.session, Message{ h }))
+			c.tokenSent = c.token != 0;
+		c.lastHeartbeat = now;
+	}
+	/* Sealed under a key we lack: the SESSION brings the key (an unproven request brings the next repeat forward). */
+	for (Candidate &c : candidates_) {
+		if (!c.wantSession || now - c.lastSessionRequest < config_.sessionRequestInterval)
+			continue;
+		if (send(out, c.peer, c.budget, c.session, Message{ Request{ kRequestSession } }))
+			stats_.requestsSent++;
+		c.lastSessionRequest = now;
+	}
+	if (!tracking_)
 		return out;
 
 	if (now - lastHeartbeat_ >= config_.heartbeatInterval) {
-		Heartbeat h;
-		h.role = PeerRole::Receiver;
-		h.state = (active_ ? kStateHasSession : 0) | (texture_.complete() ? kStateTextureComplete : 0);
-		h.fragmentsHeld = texture_.receivedCount();
-		h.lastFrame = rendered_;
-		h.echoSequence = window_.newest();
-		h.datagrams = static_cast<uint32_t>(stats_.received.total().datagrams);
-		h.lost = static_cast<uint32_t>(window_.lost());
-		send(out, streamId_, Message{ h });
+		if (send(out, senderPeer_, budget_, streamId_, Message{ heartbeat() }))
+			tokenSent_ = senderToken_ != 0;
 		lastHeartbeat_ = now;
 	}
 
-	if (now - lastSessionRequest_ >= config_.sessionRequestInterval) {
-		/* Ours lacks its SESSION, or a restarted sender's may have been lost. */
-		std::optional<uint32_t> target;
-		if (!active_)
-			target = streamId_;
-		else if (candidate_)
-			target = *candidate_;
-		if (target) {
-			send(out, *target, Message{ Request{ kRequestSession } });
+	/* Ours lacks its SESSION, or took over and needs the base frame's keyframe that comes with a reply. */
+	if ((!active_ || wantSessionReply_) && now - lastSessionRequest_ >= config_.sessionRequestInterval) {
+		if (send(out, senderPeer_, budget_, streamId_, Message{ Request{ kRequestSession } })) {
 			stats_.requestsSent++;
-			lastSessionRequest_ = now;
-			candidate_.reset();
+			if (tokenSent_)
+				wantSessionReply_ = false;
 		}
+		lastSessionRequest_ = now;
 	}
-	if (!active_)
+	/* Repairs are served to handshaken peers only: ask once the sender has its token back from us. */
+	if (!active_ || !tokenSent_)
 		return out;
 
 	if (wantIntra_ && now - lastIntraRequest_ >= config_.intraRequestInterval) {
-		send(out, streamId_, Message{ Request{ kRequestIntra } });
-		stats_.requestsSent++;
+		if (send(out, senderPeer_, budget_, streamId_, Message{ Request{ kRequestIntra } }))
+			stats_.requestsSent++;
 		lastIntraRequest_ = now;
 		wantIntra_ = false;
 	}
@@ -414,12 +658,12 @@ ReceiverPoll ReceiverSession::poll(SessionTime now)
 		lastNackCheck_ = now;
 		bool exhausted = false;
 		if (auto n = dueNack(now, exhausted)) {
-			send(out, streamId_, Message{ std::move(*n) });
-			stats_.nacksSent++;
+			if (send(out, senderPeer_, budget_, streamId_, Message{ std::move(*n) }))
+				stats_.nacksSent++;
 			lastNack_ = now;
 		} else if (exhausted && now - lastTextureRequest_ >= config_.textureRequestInterval) {
-			send(out, streamId_, Message{ Request{ kRequestTexture } });
-			stats_.requestsSent++;
+			if (send(out, senderPeer_, budget_, streamId_, Message{ Request{ kRequestTexture } }))
+				stats_.requestsSent++;
 			lastTextureRequest_ = now;
 			std::fill(nackCount_.begin(), nackCount_.end(), 0);
 		}
@@ -432,14 +676,26 @@ SessionTime ReceiverSession::nextWakeup() const
 	SessionTime t = kNever;
 	for (const Held &h : held_)
 		t = std::min(t, h.arrived + config_.reorderHold);
+	/* A newcomer may take over once ours has been silent long enough, or be forgotten. */
+	for (const Candidate &c : candidates_) {
+		t = std::min(t, c.lastSeen + config_.sessionTimeout + std::chrono::milliseconds(1));
+		/* Only while it is still live then; after that it waits for its next datagram. */
+		const SessionTime when = std::max(lastAccepted_ + config_.takeoverSilence, c.lastSeen);
+		if (c.anySequence && proven(c) && tracking_ && when <= c.lastSeen + config_.candidateLive)
+			t = std::min(t, when);
+		if (config_.returnPath && c.anySequence)
+			t = std::min(t, c.lastHeartbeat + config_.heartbeatInterval);
+		if (config_.returnPath && c.wantSession)
+			t = std::min(t, c.lastSessionRequest + config_.sessionRequestInterval);
+	}
 	if (!config_.returnPath || !tracking_)
 		return t;
 	t = std::min(t, lastHeartbeat_ + config_.heartbeatInterval);
-	if (!active_ || candidate_)
+	if (!active_ || wantSessionReply_)
 		t = std::min(t, lastSessionRequest_ + config_.sessionRequestInterval);
-	if (active_ && wantIntra_)
+	if (active_ && tokenSent_ && wantIntra_)
 		t = std::min(t, lastIntraRequest_ + config_.intraRequestInterval);
-	if (active_ && !texture_.complete())
+	if (active_ && tokenSent_ && !texture_.complete())
 		t = std::min(t, std::max(lastNack_, lastNackCheck_) + config_.nackInterval);
 	return t;
 }

@@ -75,7 +75,9 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 	windowSum_ = 0;
 	priorityWindowSum_ = 0;
 	started_ = now;
-	sequence_ = 0;
+	sequence_ = config_.initialSequence;
+	datagramsSent_ = 0;
+	lastIntra_ = SessionTime{ INT64_MIN / 2 };
 	running_ = true;
 	nextSession_ = now;
 	lastSent_ = now;
@@ -187,21 +189,38 @@ void SenderSession::charge(std::size_t size, bool priority, SessionTime now)
 
 /* ---- output ------------------------------------------------------------- */
 
-std::optional<Outgoing> SenderSession::encode(const Message &message, std::optional<PeerId> to)
+SenderSession::SendVerdict SenderSession::trySend(std::vector<Outgoing> &out, const Message &message,
+						  std::optional<PeerId> to, Lane lane, SessionTime now)
 {
+	if (lane != Lane::Unpaced && exhausted())
+		return SendVerdict::Exhausted;
 	auto bytes = encodeDatagram({ 0, config_.sessionId, sequence_ }, message);
 	if (!bytes)
-		return std::nullopt;
-	return Outgoing{ std::move(*bytes), to, messageType(message) };
-}
-
-void SenderSession::emit(std::vector<Outgoing> &out, Outgoing o, SessionTime now)
-{
+		return SendVerdict::EncodeFailed;
+	const std::size_t wire = bytes->size() + config_.ipHeaderSize;
+	if ((lane == Lane::Priority && !priorityFits(wire, now)) || (lane == Lane::Texture && !textureFits(wire, now)))
+		return SendVerdict::RateLimited;
+	/* The stream destination is configured, not claimed: only return traffic needs a proven address. */
+	Peer *p = nullptr;
+	if (to) {
+		auto it = peers_.find(*to);
+		if (it == peers_.end())
+			return SendVerdict::Amplification;
+		p = &it->second;
+		if (!p->budget.allows(bytes->size())) {
+			stats_.amplificationLimited++;
+			return SendVerdict::Amplification;
+		}
+		p->budget.onSent(bytes->size());
+	}
+	const MessageType type = messageType(message);
 	sequence_++;
+	datagramsSent_++;
 	lastSent_ = now;
-	charge(o.bytes.size() + config_.ipHeaderSize, o.type != MessageType::BaseTexture, now);
-	stats_.sent.add(o.type, o.bytes.size(), config_.ipHeaderSize);
-	out.push_back(std::move(o));
+	charge(wire, type != MessageType::BaseTexture, now);
+	stats_.sent.add(type, bytes->size(), config_.ipHeaderSize);
+	out.push_back(Outgoing{ std::move(*bytes), to, type });
+	return SendVerdict::Sent;
 }
 
 std::vector<Outgoing> SenderSession::poll(SessionTime now)
@@ -210,52 +229,63 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 	if (!running_)
 		return out;
 	expirePeers(now);
-	const std::size_t hdr = config_.ipHeaderSize;
 
 	/* SESSION first: nothing else means anything to a receiver without it. */
-	if (now >= nextSession_) {
-		auto o = encode(Message{ params_ }, std::nullopt);
-		if (o && priorityFits(o->bytes.size() + hdr, now)) {
-			emit(out, std::move(*o), now);
-			lastSession_ = now;
-			nextSession_ = now + (stats_.handshakenPeers > 0 ? config_.sessionRepeatHandshaken : config_.sessionRepeat);
-		}
+	if (now >= nextSession_ && trySend(out, Message{ params_ }, std::nullopt, Lane::Priority, now) == SendVerdict::Sent) {
+		lastSession_ = now;
+		nextSession_ = now + (stats_.handshakenPeers > 0 ? config_.sessionRepeatHandshaken : config_.sessionRepeat);
 	}
 
 	while (!keyframes_.empty()) {
-		auto o = encode(Message{ keyframes_.front().message }, std::nullopt);
-		if (!o) {
+		const SendVerdict v = trySend(out, Message{ keyframes_.front().message }, std::nullopt, Lane::Priority, now);
+		if (v == SendVerdict::EncodeFailed) {
 			keyframes_.pop_front();
 			continue;
 		}
-		if (!priorityFits(o->bytes.size() + hdr, now))
+		if (v != SendVerdict::Sent)
 			break;
-		lastKeyframeSize_ = std::max(lastKeyframeSize_, o->bytes.size());
+		const std::size_t size = out.back().bytes.size();
+		lastKeyframeSize_ = std::max(lastKeyframeSize_, size);
 		keyframesSized_++;
-		meanKeyframeSize_ += (double(o->bytes.size()) - meanKeyframeSize_) / double(std::min<uint64_t>(keyframesSized_, 64));
+		meanKeyframeSize_ += (double(size) - meanKeyframeSize_) / double(std::min<uint64_t>(keyframesSized_, 64));
 		stats_.maxKeyframeDelay = std::max(stats_.maxKeyframeDelay, now - keyframes_.front().pushed);
 		stats_.keyframesSent++;
 		keyframes_.pop_front();
-		emit(out, std::move(*o), now);
+	}
+
+	/*
+	 * Challenge replies: our token for the peer's address, and its own
+	 * challenge back. Small (one HEARTBEAT for one), within its 3x budget.
+	 */
+	for (auto &[id, p] : peers_) {
+		if (!p.wantChallengeReply || now - p.lastChallengeReply < config_.challengeReplyGap)
+			continue;
+		Heartbeat h = heartbeat();
+		h.challenge = pathToken(config_.tokenKey, id, config_.sessionId);
+		h.response = p.challenge;
+		const SendVerdict v = trySend(out, Message{ h }, id, Lane::Priority, now);
+		if (v == SendVerdict::RateLimited)
+			break;
+		/* Sent, or over its budget: either way this challenge is answered or forfeit. */
+		p.wantChallengeReply = false;
+		p.lastChallengeReply = now;
+		if (v == SendVerdict::Sent)
+			stats_.challengesSent++;
 	}
 
 	for (auto &[id, p] : peers_) {
 		if (!p.wantSession || now - p.lastSessionReply < config_.minSessionGap)
 			continue;
-		auto o = encode(Message{ params_ }, id);
-		if (!o || !priorityFits(o->bytes.size() + hdr, now))
+		if (trySend(out, Message{ params_ }, id, Lane::Priority, now) != SendVerdict::Sent)
 			break;
 		p.wantSession = false;
 		p.lastSessionReply = now;
-		emit(out, std::move(*o), now);
 		/* A receiver that asks for SESSION joined late: it needs the base frame's points too. */
 		if (baseKeyframe_)
-			if (auto k = encode(Message{ *baseKeyframe_ }, id); k && priorityFits(k->bytes.size() + hdr, now))
-				emit(out, std::move(*k), now);
+			(void)trySend(out, Message{ *baseKeyframe_ }, id, Lane::Priority, now);
 		/* ... and the capture clock, rather than wait up to clockReportInterval for it. */
 		if (clockTime_ != 0)
-			if (auto c = encode(Message{ heartbeat() }, id); c && priorityFits(c->bytes.size() + hdr, now))
-				emit(out, std::move(*c), now);
+			(void)trySend(out, Message{ heartbeat() }, id, Lane::Priority, now);
 	}
 
 	/* Repairs before the stream pass: somebody is waiting for them. */
@@ -263,15 +293,13 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 	for (auto &[id, p] : peers_) {
 		while (!p.repairQueue.empty()) {
 			const uint16_t index = p.repairQueue.front();
-			auto o = encode(Message{ texture_->fragment(index) }, id);
-			if (!o || !textureFits(o->bytes.size() + hdr, now)) {
+			if (trySend(out, Message{ texture_->fragment(index) }, id, Lane::Texture, now) != SendVerdict::Sent) {
 				blocked = true;
 				break;
 			}
 			p.repairQueue.pop_front();
 			p.queued[index] = false;
 			stats_.repairsSent++;
-			emit(out, std::move(*o), now);
 		}
 		if (blocked)
 			break;
@@ -285,14 +313,11 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		 * for receivers that joined after it went by.
 		 */
 		if (baseKeyframe_ && stats_.texturePasses > 0)
-			if (auto k = encode(Message{ *baseKeyframe_ }, std::nullopt); k && priorityFits(k->bytes.size() + hdr, now))
-				emit(out, std::move(*k), now);
+			(void)trySend(out, Message{ *baseKeyframe_ }, std::nullopt, Lane::Priority, now);
 	}
 	while (!blocked && passIndex_) {
-		auto o = encode(Message{ texture_->fragment(*passIndex_) }, std::nullopt);
-		if (!o || !textureFits(o->bytes.size() + hdr, now))
+		if (trySend(out, Message{ texture_->fragment(*passIndex_) }, std::nullopt, Lane::Texture, now) != SendVerdict::Sent)
 			break;
-		emit(out, std::move(*o), now);
 		if (++*passIndex_ == texture_->fragmentCount()) {
 			passIndex_.reset();
 			stats_.texturePasses++;
@@ -304,15 +329,10 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 	const bool clockDue = clockTime_ != 0 && config_.clockReportInterval.count() > 0 &&
 			      (now - lastClockReport_ >= config_.clockReportInterval ||
 			       (clockSlipped_ && now - lastClockReport_ >= config_.clockSlipInterval));
-	if (silent || clockDue) {
-		auto o = encode(Message{ heartbeat() }, std::nullopt);
-		if (o && priorityFits(o->bytes.size() + hdr, now)) {
-			emit(out, std::move(*o), now);
-			if (clockTime_ != 0) {
-				lastClockReport_ = now;
-				clockSlipped_ = false;
-			}
-		}
+	if ((silent || clockDue) && trySend(out, Message{ heartbeat() }, std::nullopt, Lane::Priority, now) == SendVerdict::Sent &&
+	    clockTime_ != 0) {
+		lastClockReport_ = now;
+		clockSlipped_ = false;
 	}
 	return out;
 }
@@ -323,9 +343,7 @@ std::vector<Outgoing> SenderSession::stop(SessionTime now, ByeReason reason)
 	if (!running_)
 		return out;
 	/* BYE is not paced: it is tiny and the last thing sent. */
-	auto o = encode(Message{ Bye{ lastFrame_, reason } }, std::nullopt);
-	if (o)
-		emit(out, std::move(*o), now);
+	(void)trySend(out, Message{ Bye{ lastFrame_, reason } }, std::nullopt, Lane::Unpaced, now);
 	running_ = false;
 	keyframes_.clear();
 	peers_.clear();
@@ -342,18 +360,20 @@ SessionTime SenderSession::nextWakeup() const
 	if (clockTime_ != 0 && config_.clockReportInterval.count() > 0)
 		t = std::min(t, lastClockReport_ + (clockSlipped_ ? config_.clockSlipInterval : config_.clockReportInterval));
 	t = std::min(t, nextPass_);
+	/* Blocked by the rate: when tokens have come back or the window moved on. */
+	SessionTime rateWake = refilled_ + std::chrono::milliseconds(5);
+	if (!window_.empty())
+		rateWake = std::min(rateWake, window_.front().sent + kRateWindow);
 	bool pending = !keyframes_.empty() || passIndex_.has_value();
-	for (const auto &[id, p] : peers_)
+	for (const auto &[id, p] : peers_) {
 		pending = pending || !p.repairQueue.empty() || p.wantSession;
-	if (pending) {
-		/* Blocked by the rate: when tokens have come back or the window moved on. */
-		SessionTime when = refilled_ + std::chrono::milliseconds(5);
-		if (!window_.empty())
-			when = std::min(when, window_.front().sent + kRateWindow);
-		if (!limited())
-			when = refilled_;
-		t = std::min(t, when);
+		/* Its gap, or the rate if that is what held it back. */
+		if (p.wantChallengeReply)
+			t = std::min(t, limited() ? std::max(p.lastChallengeReply + config_.challengeReplyGap, rateWake)
+						  : p.lastChallengeReply + config_.challengeReplyGap);
 	}
+	if (pending)
+		t = std::min(t, limited() ? rateWake : refilled_);
 	return t;
 }
 
@@ -399,6 +419,18 @@ void SenderSession::adaptRedundancy(SessionTime now)
 	 * texture is in. One record each leaves the texture the most room; a
 	 * loss then costs a hold until an intra keyframe, in that backlog.
 	 */
+	if (config_.groupDestination) {
+		/*
+		 * Members that cannot report are invisible: nobody's report may
+		 * lower what they get. Reports can only ask for more than the most.
+		 */
+		if (encoder_.redundancy() != most) {
+			encoder_.setRedundancy(most);
+			stats_.redundancyChanges++;
+		}
+		stats_.redundancy = most;
+		return;
+	}
 	if (any && !anyTexture && worst < kLowLoss) {
 		if (encoder_.redundancy() != 1) {
 			encoder_.setRedundancy(1);
@@ -452,6 +484,13 @@ void SenderSession::setCaptureClock(uint32_t frame, uint64_t wallMicros, bool sl
 	clockSlipped_ = clockSlipped_ || slipped;
 }
 
+/* Whether `echo` is one of the last handshakeEchoWindow sequence numbers this session sent. */
+bool SenderSession::echoValid(uint32_t echo) const
+{
+	const uint64_t behind = uint32_t(sequence_ - echo);
+	return behind >= 1 && behind <= std::min<uint64_t>(config_.handshakeEchoWindow, datagramsSent_);
+}
+
 SenderSession::Peer *SenderSession::peer(PeerId id, SessionTime now)
 {
 	auto it = peers_.find(id);
@@ -467,7 +506,6 @@ SenderSession::Peer *SenderSession::peer(PeerId id, SessionTime now)
 			peers_.erase(victim);
 		}
 		it = peers_.emplace(id, Peer{}).first;
-		it->second.handshaken = config_.authenticatedLink;
 		it->second.repairsSince = now;
 		it->second.repairs.assign(texture_->fragmentCount(), 0);
 		it->second.queued.assign(texture_->fragmentCount(), false);
@@ -542,17 +580,34 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 		stats_.refused++;
 		return;
 	}
+	p->budget.onReceived(bytes.size());
 
 	if (auto *h = std::get_if<Heartbeat>(&d->message)) {
 		if (h->role != PeerRole::Receiver) {
 			stats_.unexpected++;
 			return;
 		}
-		/* Only a peer that sees the stream knows a sequence number we sent lately. */
-		const uint32_t behind = sequence_ - h->echoSequence;
-		if (sequence_ != 0 && behind >= 1 && behind <= config_.handshakeEchoWindow)
-			p->handshaken = true;
-		/* Loss reports count only from peers that proved they see the stream. */
+		/*
+		 * A handshake takes both: an echo of a sequence number we sent
+		 * lately (the peer sees the stream) and our token for its address
+		 * (it receives at that address). The token goes to a peer that
+		 * sees the stream and asks, within its 3x budget.
+		 */
+		if (!p->handshaken && echoValid(h->echoSequence)) {
+			if (h->response == pathToken(config_.tokenKey, from, config_.sessionId)) {
+				p->handshaken = true;
+				p->budget.validate();
+				stats_.handshakes++;
+			} else {
+				p->wantChallengeReply = true;
+				p->challenge = h->challenge;
+			}
+		} else if (p->handshaken && h->challenge != 0 && h->challenge != p->challenge) {
+			/* A handshaken peer validating our path again (a receiver restarted at the same address). */
+			p->wantChallengeReply = true;
+			p->challenge = h->challenge;
+		}
+		/* Loss reports count only from peers that proved themselves. */
 		if (p->handshaken)
 			onLossReport(*p, *h, now);
 		return;
@@ -575,8 +630,15 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 		if (q->what & kRequestTexture)
 			for (uint16_t i = 0; i < texture_->fragmentCount(); i++)
 				queueRepair(*p, i, now);
-		if (q->what & kRequestIntra)
-			encoder_.forceIntra();
+		if (q->what & kRequestIntra) {
+			/* However many receivers ask, at most one intra record per gap. */
+			if (now - lastIntra_ >= config_.intraRequestGap) {
+				encoder_.forceIntra();
+				lastIntra_ = now;
+			} else {
+				stats_.intraRequestsIgnored++;
+			}
+		}
 		return;
 	}
 

@@ -43,7 +43,7 @@ void checkRoundTrip(const Datagram &d)
 void feed(Receiver &rx, std::span<const uint8_t> bytes, SessionTime now)
 {
 	/* The session sees every datagram, valid or not, and must stay within its caps. */
-	(void)rx.session.onDatagram(bytes, now);
+	(void)rx.session.onDatagram(bytes.size() % 3 + 1, bytes, now);
 	(void)rx.session.poll(now);
 	if (rx.session.heldDatagrams() > 8)
 		__builtin_trap();

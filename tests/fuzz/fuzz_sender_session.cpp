@@ -7,7 +7,9 @@
 #include <span>
 #include <variant>
 
+#include "facewire/protocol/amplification_budget.h"
 #include "facewire/protocol/datagram.h"
+#include "facewire/protocol/path_token.h"
 #include "facewire/protocol/sender_session.h"
 
 using namespace facewire::protocol;
@@ -55,14 +57,22 @@ struct Harness {
 	std::size_t windowSum = 0;
 	uint32_t sent = 0;	/* datagrams so far: the sequence numbers a real receiver can echo */
 	std::map<PeerId, bool> proven;
+	/* Bytes from and to each peer, for the 3x rule before it is proven. */
+	std::map<PeerId, uint64_t> from, to;
 	uint32_t nextFrame = 0;
 
 	void take(const std::vector<Outgoing> &out, SessionTime now)
 	{
 		for (const Outgoing &o : out) {
-			/* No amplification: unicast only to a peer that proved it sees the stream. */
-			if (o.to && !proven[*o.to])
-				__builtin_trap();
+			/* No amplification: an unproven peer gets at most 3x what it sent. */
+			if (o.to) {
+				to[*o.to] += o.bytes.size();
+				if (!proven[*o.to] && to[*o.to] > AmplificationBudget::kFactor * from[*o.to])
+					__builtin_trap();
+				/* And nothing but a challenge before it proved itself. */
+				if (!proven[*o.to] && o.type != MessageType::Heartbeat)
+					__builtin_trap();
+			}
 			sent++;
 			window.emplace_back(now, o.bytes.size() + kUdpIpv4HeaderSize);
 			windowSum += o.bytes.size() + kUdpIpv4HeaderSize;
@@ -77,16 +87,22 @@ struct Harness {
 			__builtin_trap();
 	}
 
-	void feed(PeerId from, std::span<const uint8_t> bytes, SessionTime now)
+	void feed(PeerId peer, std::span<const uint8_t> bytes, SessionTime now)
 	{
-		/* The shadow of the handshake rule: a receiver HEARTBEAT of this session echoing what was sent. */
-		if (auto d = decodeDatagram(bytes); d && d->header.session == kSessionId)
+		/*
+		 * The shadow of the handshake rule: a receiver HEARTBEAT of this
+		 * session echoing what was sent and our token for its address.
+		 */
+		if (auto d = decodeDatagram(bytes); d && d->header.session == kSessionId) {
+			from[peer] += bytes.size();
 			if (auto *h = std::get_if<Heartbeat>(&d->message); h && h->role == PeerRole::Receiver) {
 				const uint32_t behind = sent - h->echoSequence;
-				if (sent != 0 && behind >= 1 && behind <= config().handshakeEchoWindow)
-					proven[from] = true;
+				if (sent != 0 && behind >= 1 && behind <= config().handshakeEchoWindow &&
+				    h->response == pathToken(config().tokenKey, peer, kSessionId))
+					proven[peer] = true;
 			}
-		sender.onDatagram(from, bytes, now);
+		}
+		sender.onDatagram(peer, bytes, now);
 		take(sender.poll(now), now);
 	}
 };

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <map>
+#include <optional>
 #include <random>
 #include <set>
 #include <vector>
@@ -17,6 +18,8 @@ using namespace std::chrono_literals;
 namespace {
 
 constexpr PeerId kReceiver = 1;
+/* The receiver's id for the sender's address. */
+constexpr PeerId kSender = 2;
 
 SessionParams baseParams()
 {
@@ -106,8 +109,16 @@ struct Link {
 				if (receiverOn)
 					downPipe.send(std::move(o.bytes), now);
 		}
-		for (auto &bytes : downPipe.arrived(now))
-			take(receiver.onDatagram(bytes, now));
+		for (auto &bytes : downPipe.arrived(now)) {
+			/* Frame numbers some arriving datagram named: only those can be counted lost. */
+			if (auto d = decodeDatagram(bytes); d && std::holds_alternative<KeyframeMessage>(d->message))
+				for (const CodedKeyframe &c : std::get<KeyframeMessage>(d->message).records) {
+					named.insert(c.frame);
+					if (c.coding == KeyframeCoding::Predictive)
+						named.insert(c.reference);
+				}
+			take(receiver.onDatagram(kSender, bytes, now));
+		}
 		ReceiverPoll p = receiver.poll(now);
 		take(std::move(p.events));
 		for (auto &o : p.send)
@@ -166,6 +177,7 @@ struct Link {
 	std::map<uint32_t, KeyframeRecord> pushed;
 	std::map<uint32_t, KeyframeRecord> records;
 	std::vector<uint8_t> texture;
+	std::set<uint32_t> named;
 	std::vector<uint32_t> sessions;
 	std::vector<ClockReport> clocks;
 	int byes = 0;
@@ -224,11 +236,16 @@ TEST(SessionLink, ThirtyPercentLossKeepsRunning)
 	EXPECT_GT(link.records.size(), link.pushed.size() * 8 / 10);
 	const std::size_t missing = link.pushed.size() - link.records.size();
 	EXPECT_LE(s.keyframesLost, missing);
-	/* Settled: older than the oldest record (R = 3, every 3 frames) of the newest datagram in. */
+	/*
+	 * Settled: older than the oldest record (R = 3, every 3 frames) of the
+	 * newest datagram in, and named by a datagram that arrived (as a
+	 * record or a reference): a frame whose every datagram was lost is
+	 * unknown to the receiver.
+	 */
 	const uint32_t newest = link.records.rbegin()->first;
 	std::size_t settled = 0;
 	for (const auto &[frame, rec] : link.pushed)
-		settled += !link.records.count(frame) && frame + 6 < newest;
+		settled += !link.records.count(frame) && frame + 6 < newest && link.named.count(frame);
 	EXPECT_GE(s.keyframesLost, settled);
 	EXPECT_GT(s.sequenceLost, 0u);
 }
@@ -259,10 +276,10 @@ TEST(SessionLink, GarbageIsCountedAndChangesNothing)
 			for (auto &b : noise)
 				b = static_cast<uint8_t>(rng());
 			for (auto *g : { &cut, &flipped, &noise }) {
-				dirty.take(dirty.receiver.onDatagram(*g, t));
+				dirty.take(dirty.receiver.onDatagram(kSender, *g, t));
 				fed++;
 			}
-			dirty.take(dirty.receiver.onDatagram(o.bytes, t));
+			dirty.take(dirty.receiver.onDatagram(kSender, o.bytes, t));
 		}
 		dirty.take(dirty.receiver.poll(t).events);
 	}
@@ -495,18 +512,32 @@ TEST(SessionLink, NewSessionIdResetsReceiver)
 	ASSERT_TRUE(link.sender.start(baseParams(), texB, 2s).ok());
 	link.nextFrame = 0;
 	link.pushed.clear();
-	link.run(2s, 4s);
+	/* The newcomer proves its path at once but waits for the old one's silence. */
+	link.run(2s, 2s + 1400ms);
+	EXPECT_EQ(link.receiver.sessionId(), 0xaaaau);
+	EXPECT_GT(link.receiver.stats().validations, 1u);
+	link.run(2s + 1400ms, 2s + 1600ms);
+	EXPECT_EQ(link.receiver.sessionId(), 0xbbbbu);
+	EXPECT_EQ(link.receiver.stats().takeovers, 1u);
+	const std::size_t before = link.pushed.size();
+	link.run(2s + 1600ms, 6s);
 	EXPECT_EQ(link.sessions, (std::vector<uint32_t>{ 0xaaaa, 0xbbbb }));
-	EXPECT_EQ(link.receiver.sessionId(), 0xbbbbu);
 	EXPECT_EQ(link.texture, texB);
-	EXPECT_GE(link.records.size() + 2, link.pushed.size());
+	/* From the takeover on, every keyframe (the last two may be in flight). */
+	std::size_t missing = 0;
+	std::size_t i = 0;
+	for (const auto &[frame, rec] : link.pushed)
+		if (i++ >= before)
+			missing += link.records.count(frame) == 0;
+	EXPECT_LE(missing, 2u);
 
-	/* A delayed datagram of the old session changes nothing now. */
-	const uint64_t stale = link.receiver.stats().staleSession;
+	/* A delayed datagram of the old session changes nothing now: it is a newcomer, and ours is live. */
+	const uint64_t seen = link.receiver.stats().candidates;
 	for (auto &o : old.poll(10s))
-		link.take(link.receiver.onDatagram(o.bytes, 4s));
-	EXPECT_GT(link.receiver.stats().staleSession, stale);
+		link.take(link.receiver.onDatagram(kSender, o.bytes, 6s));
+	EXPECT_GT(link.receiver.stats().candidates, seen);
 	EXPECT_EQ(link.receiver.sessionId(), 0xbbbbu);
+	EXPECT_EQ(link.receiver.stats().takeovers, 1u);
 }
 
 TEST(SessionLink, NoAmplificationToUnknownPeers)
@@ -545,18 +576,41 @@ TEST(SessionLink, NoAmplificationToUnknownPeers)
 	/* The only effect: SESSION repeats to the stream, at most one per minSessionGap. */
 	EXPECT_LE(toStream, (1s / s.config().minSessionGap + 1) * (kOverhead + kSessionBodySize) + 200);
 
-	/* Once the peer echoes a sequence it saw, it is answered, within the per-fragment cap. */
+	/*
+	 * Echoing a sequence it saw is not enough: it gets our token for its
+	 * address (within 3x what it sent), and only echoing that back makes
+	 * it a peer whose NACKs are served, within the per-fragment cap.
+	 */
 	Heartbeat real;
 	real.echoSequence = s.stats().sent.total().datagrams - 1;
-	s.onDatagram(kStranger, *encodeDatagram({ 0, 0x5eed, 3 }, Message{ real }), t);
+	real.challenge = 0x1234;
+	const auto realHb = *encodeDatagram({ 0, 0x5eed, 3 }, Message{ real });
+	s.onDatagram(kStranger, realHb, t);
+	std::optional<Heartbeat> reply;
+	for (auto &o : s.poll(t)) {
+		ASSERT_TRUE(o.to.has_value() ? *o.to == kStranger : true);
+		if (o.to) {
+			toStranger += o.bytes.size();
+			auto d = decodeDatagram(o.bytes);
+			ASSERT_TRUE(d.ok());
+			reply = std::get<Heartbeat>(d->message);
+		}
+	}
+	ASSERT_TRUE(reply.has_value());
+	EXPECT_EQ(reply->response, 0x1234u);
+	EXPECT_NE(reply->challenge, 0u);
+	EXPECT_EQ(s.stats().handshakenPeers, 0u);
+	real.response = reply->challenge;
+	const auto proved = *encodeDatagram({ 0, 0x5eed, 4 }, Message{ real });
 	std::size_t repaired = 0;
 	for (SessionTime u = t; u < t + 5s; u += 10ms) {
 		s.onDatagram(kStranger, *hb, u);
-		s.onDatagram(kStranger, *encodeDatagram({ 0, 0x5eed, 3 }, Message{ real }), u);
+		s.onDatagram(kStranger, proved, u);
 		s.onDatagram(kStranger, *nack, u);
 		for (auto &o : s.poll(u))
 			repaired += o.to && o.type == MessageType::BaseTexture;
 	}
+	EXPECT_EQ(s.stats().handshakes, 1u);
 	EXPECT_EQ(repaired, std::size_t{ s.params().fragmentCount } * s.config().maxRepairsPerFragment);
 }
 

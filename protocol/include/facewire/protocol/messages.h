@@ -123,6 +123,16 @@ struct Heartbeat {
 	 */
 	uint32_t clockFrame = 0;
 	uint64_t clockTime = 0;
+	/*
+	 * Path validation, both ways (docs/protocol.md 6b). challenge: a value
+	 * the other end must send back from the address it got this at (0 =
+	 * none); response: the last challenge the other end sent us (0 = none).
+	 * A sender's challenge is its address-bound token for the receiver, a
+	 * receiver's is unpredictable and fresh per run, so an echo proves the
+	 * other end receives at that address now.
+	 */
+	uint64_t challenge = 0;
+	uint64_t response = 0;
 
 	bool operator==(const Heartbeat &) const = default;
 };

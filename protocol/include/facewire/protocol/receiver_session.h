@@ -10,9 +10,11 @@
 #include <variant>
 #include <vector>
 
+#include "facewire/protocol/amplification_budget.h"
 #include "facewire/protocol/datagram.h"
 #include "facewire/protocol/keyframe_decoder.h"
 #include "facewire/protocol/messages.h"
+#include "facewire/protocol/path_token.h"
 #include "facewire/protocol/sequence_window.h"
 #include "facewire/protocol/session_clock.h"
 #include "facewire/protocol/texture_reassembler.h"
@@ -45,6 +47,51 @@ struct ReceiverConfig {
 	/* Ended or replaced session ids whose late datagrams are ignored. */
 	std::size_t retiredSessions = 4;
 	std::size_t ipHeaderSize = kUdpIpv4HeaderSize;
+
+	/* ---- who may take the stream over (docs/protocol.md, "Threats") ---- */
+	/* Keys our path challenges; random per run, chosen by the caller. */
+	TokenKey challengeKey{};
+	/*
+	 * Take no session before it proved it is fresh, not a recording: it
+	 * echoed our challenge, or (no return path) its sealed clock report is
+	 * within maxClockSkew of ours. For the secure mode, where "it opened"
+	 * proves the key but not the time.
+	 */
+	bool requireFresh = false;
+	/* The live session must have been silent this long before a proven newcomer takes over. */
+	SessionTime takeoverSilence = std::chrono::milliseconds(1500);
+	/* A newcomer must have been heard this recently to take over. */
+	SessionTime candidateLive = std::chrono::seconds(1);
+	/* Newcomers (session id, address) watched at once; unproven ones are evicted first. */
+	std::size_t maxCandidates = 4;
+	/* Wall clock (microseconds since the Unix epoch) at SessionTime 0; 0 = unknown, no clock check. */
+	int64_t wallClockAtZero = 0;
+	SessionTime maxClockSkew = std::chrono::seconds(30);
+
+	/* ---- limits on what the wire declares ---- */
+	/* width x height of a SESSION; beyond it the SESSION is refused (the frame and maps scale with it). */
+	uint64_t maxPixels = 3840ull * 2160;
+	double minFps = 1;
+	double maxFps = 240;
+	/* A keyframe may name a frame at most this far ahead of the session's elapsed time. */
+	SessionTime frameLead = std::chrono::seconds(10);
+	/*
+	 * No fragment this long after a SESSION that came first: it was a
+	 * repeat, the pass is over, NACK everything. A stream's first SESSION
+	 * has fragment 0 right behind it; asking too early costs only a NACK
+	 * (the sender leaves out what its pass still sends).
+	 */
+	SessionTime lateJoinGrace = std::chrono::milliseconds(100);
+};
+
+/* What became of one datagram (ngtcp2's read_pkt verdict). */
+enum class DatagramVerdict {
+	Accepted,	/* of the live session from its sender: acted on */
+	Malformed,	/* did not decode */
+	Unexpected,	/* a type (or role) a receiver does not take */
+	Stale,		/* of an ended session */
+	Candidate,	/* of a newcomer, watched until it proves itself */
+	Refused,	/* a duplicate, out of the sequence or frame window, or over a limit */
 };
 
 struct SessionStarted {
@@ -92,12 +139,23 @@ struct ReceiverStats {
 	uint64_t sequenceLost = 0;
 	uint64_t nacksSent = 0;
 	uint64_t requestsSent = 0;
+	/* Threats (docs/protocol.md): each refusal counted where it happens. */
+	uint64_t wrongAddress = 0;	/* the live session's id from an address that is not its sender's */
+	uint64_t candidates = 0;	/* newcomers (session id, address) seen */
+	uint64_t candidatesEvicted = 0;
+	uint64_t takeovers = 0;		/* newcomers that took the stream over */
+	uint64_t validations = 0;	/* addresses that echoed our challenge */
+	uint64_t notFresh = 0;		/* clock reports outside maxClockSkew */
+	uint64_t sessionsRefused = 0;	/* SESSIONs over a limit (pixels, fps) */
+	uint64_t framesOutOfWindow = 0;	/* keyframe datagrams naming frames too far ahead */
+	uint64_t amplificationLimited = 0;	/* datagrams held back by an address's 3x budget */
 	std::optional<SessionTime> textureTime;	/* first datagram to texture complete */
 };
 
 struct ReceiverPoll {
 	std::vector<ReceiverEvent> events;
-	std::vector<Outgoing> send;	/* to the sender (Outgoing::to is unset) */
+	/* Each to one address (Outgoing::to): the live sender's, or a newcomer's challenge. */
+	std::vector<Outgoing> send;
 };
 
 /*
@@ -109,7 +167,16 @@ class ReceiverSession
 public:
 	explicit ReceiverSession(const ReceiverConfig &config = {});
 
-	std::vector<ReceiverEvent> onDatagram(std::span<const uint8_t> bytes, SessionTime now);
+	/* `from`: the link's id for the source address (ids are never reused). */
+	std::vector<ReceiverEvent> onDatagram(PeerId from, std::span<const uint8_t> bytes, SessionTime now);
+	DatagramVerdict lastVerdict() const { return verdict_; }
+	/*
+	 * A sealed datagram of `session` that could not be opened yet because
+	 * its SESSION (and with it the session's key) has not come: nothing in
+	 * it is trusted, but `from` is asked for the SESSION, within the 3x
+	 * budget its bytes earn and at most every sessionRequestInterval.
+	 */
+	void onUnreadable(PeerId from, uint32_t session, std::size_t size, SessionTime now);
 	ReceiverPoll poll(SessionTime now);
 	SessionTime nextWakeup() const;
 
@@ -118,6 +185,10 @@ public:
 
 	bool active() const { return active_; }
 	uint32_t sessionId() const { return streamId_; }
+	/* The address the live session is bound to. */
+	std::optional<PeerId> senderPeer() const { return tracking_ ? std::optional<PeerId>(senderPeer_) : std::nullopt; }
+	/* The live sender echoed our challenge: it receives at its address. */
+	bool senderValidated() const { return tracking_ && budget_.validated(); }
 	const SessionParams &params() const { return params_; }
 	bool textureComplete() const { return texture_.complete(); }
 	std::size_t heldDatagrams() const { return held_.size(); }
@@ -132,15 +203,42 @@ private:
 		Datagram datagram;
 	};
 
-	void track(uint32_t session, uint32_t sequence, SessionTime now);
+	struct Candidate {
+		uint32_t session = 0;
+		PeerId peer = 0;
+		SessionTime firstSeen{ 0 }, lastSeen{ 0 };
+		AmplificationBudget budget;
+		uint64_t challenge = 0;		/* ours for it */
+		uint64_t token = 0;		/* its token for us */
+		bool tokenSent = false;
+		bool fresh = false;		/* its clock report was within maxClockSkew */
+		uint32_t newestSequence = 0;
+		bool anySequence = false;	/* a datagram of it decoded (not only sealed ones we could not open) */
+		std::optional<Datagram> sessionMessage;	/* its latest SESSION */
+		SessionTime lastHeartbeat{ INT64_MIN / 2 };
+		/* Sealed datagrams we had no key for: ask it for SESSION. */
+		bool wantSession = false;
+		SessionTime lastSessionRequest{ INT64_MIN / 2 };
+	};
+
+	void track(uint32_t session, PeerId peer, uint32_t sequence, SessionTime now);
+	void onCandidate(PeerId from, Datagram &d, std::size_t size, SessionTime now);
+	Candidate &candidate(PeerId from, uint32_t session, uint32_t sequence, SessionTime now);
+	bool proven(const Candidate &c) const;
+	void maybeTakeOver(SessionTime now, std::vector<ReceiverEvent> &events);
+	void onSenderHeartbeat(const Heartbeat &h, SessionTime now, std::vector<ReceiverEvent> &events);
+	bool clockFresh(const Heartbeat &h, SessionTime now) const;
+	bool sessionWithinLimits(const SessionParams &s) const;
+	bool frameWithinWindow(uint32_t frame, SessionTime now) const;
 	void retire(uint32_t session);
 	void release(Datagram &d, SessionTime now, std::vector<ReceiverEvent> &events);
 	void drain(SessionTime now, std::vector<ReceiverEvent> &events);
 	void flushHeld(SessionTime now, std::vector<ReceiverEvent> &events, bool all);
-	void onKeyframe(const KeyframeMessage &m, std::vector<ReceiverEvent> &events);
+	void onKeyframe(const KeyframeMessage &m, SessionTime now, std::vector<ReceiverEvent> &events);
 	void onFragment(const TextureFragment &f, SessionTime now, std::vector<ReceiverEvent> &events);
-	std::optional<Outgoing> encode(uint32_t session, const Message &m);
-	void send(ReceiverPoll &out, uint32_t session, const Message &m);
+	/* The one place a datagram leaves: to `peer`, within `budget` until it is validated. */
+	bool send(ReceiverPoll &out, PeerId peer, AmplificationBudget &budget, uint32_t session, const Message &m);
+	Heartbeat heartbeat() const;
 	std::optional<Nack> dueNack(SessionTime now, bool &exhausted);
 
 	ReceiverConfig config_;
@@ -152,8 +250,17 @@ private:
 	SessionParams params_;
 	SessionTime started_{ 0 };
 	SessionTime lastAccepted_{ 0 };
-	std::optional<uint32_t> candidate_;	/* another session id asking to be heard */
 	std::deque<uint32_t> retired_;
+	DatagramVerdict verdict_ = DatagramVerdict::Malformed;
+
+	/* The live sender's address and what it proved. */
+	PeerId senderPeer_ = 0;
+	AmplificationBudget budget_;
+	uint64_t challenge_ = 0;
+	uint64_t senderToken_ = 0;
+	bool tokenSent_ = false;	/* a HEARTBEAT carried its token: the sender counts us handshaken */
+	bool wantSessionReply_ = false;	/* taken over: ask for SESSION (and with it the base keyframe) */
+	std::vector<Candidate> candidates_;
 
 	SequenceWindow window_;
 	uint32_t nextRelease_ = 0;
@@ -163,6 +270,10 @@ private:
 	std::vector<KeyframeRecord> pending_;	/* resolved before the SESSION */
 	std::map<uint32_t, bool> known_;	/* keyframe frame -> resolved, not yet final */
 	std::optional<uint32_t> firstFrame_;
+	/* The newest frame resolved (the base frame's repeats aside), and when: the frame window's anchor. */
+	std::optional<uint32_t> maxFrame_;
+	SessionTime maxFrameAt_{ 0 };
+	bool anchorFromBase_ = false;
 	bool wantIntra_ = false;
 
 	TextureReassembler texture_;

@@ -11,8 +11,10 @@
 
 #include "facewire/protocol/datagram.h"
 #include "facewire/protocol/errors.h"
+#include "facewire/protocol/amplification_budget.h"
 #include "facewire/protocol/keyframe_encoder.h"
 #include "facewire/protocol/messages.h"
+#include "facewire/protocol/path_token.h"
 #include "facewire/protocol/result.h"
 #include "facewire/protocol/session_clock.h"
 #include "facewire/protocol/texture_fragmenter.h"
@@ -22,6 +24,20 @@ namespace facewire::protocol {
 struct SenderConfig {
 	/* Random per session, chosen by the caller (a new one after every restart). */
 	uint32_t sessionId = 0;
+	/*
+	 * The first datagram's sequence number: random per session, chosen by
+	 * the caller, so that "echo a sequence number we sent" proves a peer
+	 * sees the stream rather than that it guessed 0.
+	 */
+	uint32_t initialSequence = 0;
+	/* Keys the address-bound handshake tokens; random per run, chosen by the caller. */
+	TokenKey tokenKey{};
+	/*
+	 * The destination is a group (multicast) whose members may have no way
+	 * back: what one member reports must not lower the others' protection,
+	 * so loss reports may raise redundancy but never lower it.
+	 */
+	bool groupDestination = false;
 	/* Records per KEYFRAME datagram: the new one and redundancy - 1 before it (the most, when adaptive). */
 	unsigned redundancy = 3;
 	/*
@@ -53,8 +69,6 @@ struct SenderConfig {
 	/* A HEARTBEAT with the capture clock to the stream destination at least this often; 0 = never. */
 	SessionTime clockReportInterval = std::chrono::seconds(5);
 	SessionTime clockSlipInterval = std::chrono::seconds(1);
-	/* Every peer counts as handshaken (the channel authenticates datagrams). */
-	bool authenticatedLink = false;
 	std::size_t maxPeers = 32;
 	SessionTime peerTimeout = std::chrono::seconds(10);
 	/* Repairs of one fragment to one peer (NACK or REQUEST) per repairWindow. */
@@ -64,6 +78,16 @@ struct SenderConfig {
 	uint32_t handshakeEchoWindow = 1u << 16;
 	/* Keyframe datagrams waiting for the rate limit; older ones are dropped beyond it. */
 	std::size_t keyframeQueue = 8;
+	/* REQUEST intra is honoured at most this often, whoever asks (intra records cost ~2x). */
+	SessionTime intraRequestGap = std::chrono::seconds(1);
+	/* The least gap between two challenge replies to one unproven peer. */
+	SessionTime challengeReplyGap = std::chrono::milliseconds(100);
+	/*
+	 * Datagrams one session may send before it must give way to a new
+	 * session id: the sequence (and the secure mode's nonce) never wraps.
+	 * BYE may still go past it.
+	 */
+	uint64_t maxDatagrams = (uint64_t{ 1 } << 32) - (uint64_t{ 1 } << 20);
 };
 
 struct SenderStats {
@@ -73,6 +97,10 @@ struct SenderStats {
 	uint64_t wrongSession = 0;	/* decoded, but not for this session id */
 	uint64_t unexpected = 0;	/* message types a sender does not take */
 	uint64_t refused = 0;		/* requests/NACKs from peers that are not handshaken */
+	uint64_t challengesSent = 0;	/* HEARTBEATs carrying a token to an unproven peer */
+	uint64_t amplificationLimited = 0;	/* datagrams held back: an unproven peer's 3x budget */
+	uint64_t intraRequestsIgnored = 0;	/* REQUEST intra within intraRequestGap of the last one */
+	uint64_t handshakes = 0;	/* peers that proved themselves */
 	uint64_t repairsSent = 0;	/* fragments sent to a peer on NACK or REQUEST */
 	uint64_t repairsCapped = 0;	/* fragments not sent again: maxRepairsPerFragment reached */
 	uint64_t repairsInPass = 0;	/* asked for, but the running stream pass is still to send them */
@@ -135,12 +163,19 @@ public:
 	const SenderStats &stats() const { return stats_; }
 	const SenderConfig &config() const { return config_; }
 	bool running() const { return running_; }
+	/* maxDatagrams were sent: nothing more goes out; start a new session (new id). */
+	bool exhausted() const { return datagramsSent_ >= config_.maxDatagrams; }
 	const SessionParams &params() const { return params_; }
 
 private:
 	struct Peer {
 		SessionTime lastSeen{ 0 };
 		bool handshaken = false;
+		AmplificationBudget budget;
+		/* Its HEARTBEAT's challenge, to send back with our token. */
+		bool wantChallengeReply = false;
+		uint64_t challenge = 0;
+		SessionTime lastChallengeReply{ INT64_MIN / 2 };
 		SessionTime lastSessionReply{ INT64_MIN / 2 };
 		bool wantSession = false;
 		std::vector<uint8_t> repairs;	/* per fragment: times sent to this peer this window */
@@ -163,8 +198,17 @@ private:
 	bool textureFits(std::size_t size, SessionTime now);
 	void charge(std::size_t size, bool priority, SessionTime now);
 
-	std::optional<Outgoing> encode(const Message &message, std::optional<PeerId> to);
-	void emit(std::vector<Outgoing> &out, Outgoing o, SessionTime now);
+	/* How a datagram is paced: the window only, the texture's bucket and reserve, or not at all (BYE). */
+	enum class Lane { Priority, Texture, Unpaced };
+	enum class SendVerdict { Sent, RateLimited, Amplification, Exhausted, EncodeFailed };
+	/*
+	 * The one place a datagram leaves: sequence number, rate (window and
+	 * bucket), an unproven peer's 3x budget and the session's datagram
+	 * limit are all checked here, and nowhere else.
+	 */
+	SendVerdict trySend(std::vector<Outgoing> &out, const Message &message, std::optional<PeerId> to, Lane lane,
+			    SessionTime now);
+	bool echoValid(uint32_t echo) const;
 	Peer *peer(PeerId id, SessionTime now);
 	void expirePeers(SessionTime now);
 	void queueRepair(Peer &p, uint16_t index, SessionTime now);
@@ -179,6 +223,8 @@ private:
 	std::optional<TextureFragmenter> texture_;
 	KeyframeEncoder encoder_;
 	uint32_t sequence_ = 0;
+	uint64_t datagramsSent_ = 0;
+	SessionTime lastIntra_{ INT64_MIN / 2 };
 	uint32_t lastFrame_ = 0;
 
 	struct QueuedKeyframe {

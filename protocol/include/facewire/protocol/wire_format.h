@@ -95,8 +95,8 @@ inline constexpr std::size_t kNackRangeSize = 4;
 /* Bounds a NACK's size (143 bytes) and the repair work one datagram can ask for. */
 inline constexpr unsigned kMaxNackRanges = 32;
 
-/* HEARTBEAT body: role, state, fragments held, last frame, echo, datagrams, lost, clock frame, clock time. */
-inline constexpr std::size_t kHeartbeatBodySize = 32;
+/* HEARTBEAT body: role, state, fragments held, last frame, echo, datagrams, lost, clock frame, clock time, challenge, response. */
+inline constexpr std::size_t kHeartbeatBodySize = 48;
 
 enum class PeerRole : uint8_t {
 	Sender = 0,
@@ -123,7 +123,7 @@ static_assert(kKeyframeBodyFixedSize == 1 + 4);
 static_assert(kByeBodySize == 4 + 1);
 static_assert(kNackFixedSize == 2 + 1 && kNackRangeSize == 2 + 2);
 static_assert(kOverhead + kNackFixedSize + kMaxNackRanges * kNackRangeSize == 146);
-static_assert(kHeartbeatBodySize == 1 + 1 + 2 + 4 + 4 + 4 + 4 + 4 + 8);
+static_assert(kHeartbeatBodySize == 1 + 1 + 2 + 4 + 4 + 4 + 4 + 4 + 8 + 8 + 8);
 static_assert(kRequestBodySize == 1 + 1);
 static_assert(kOverhead <= 16, "header + trailer must stay within 16 bytes");
 static_assert(kMaxFragmentPayload == 1179);
