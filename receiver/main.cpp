@@ -33,6 +33,11 @@ int main(int argc, char **argv)
 	app.add_option("--candide", cfg.candidePath, "CANDIDE-3 .wfm file (with --mesh candide3)");
 	app.add_option("--stats-interval", cfg.statsIntervalSeconds, "Seconds between stats lines (0: none)")
 		->check(CLI::NonNegativeNumber)->capture_default_str();
+	app.add_option("--max-pixels", cfg.maxPixels, "Refuse a session of more pixels than this (width x height)")
+		->check(CLI::Range(uint64_t{ 1 }, uint64_t{ 65535 } * 65535))->capture_default_str();
+	app.add_option("--max-clock-skew", cfg.maxClockSkewSeconds,
+		       "Secure mode without a return path: seconds a new sender's clock may differ from ours")
+		->check(CLI::Range(0.1, 86400.0))->capture_default_str();
 	app.add_option("--log-level", logLevel, "trace, debug, info, warn, error, off")->capture_default_str();
 	try {
 		app.parse(argc, argv);

@@ -38,15 +38,29 @@ PlayoutTime Playout::dueTime(int64_t frame) const
 	return *capture0_ + framesToTime(frame, config_.fps) + config_.delay;
 }
 
-std::vector<int64_t> Playout::due(PlayoutTime now, int64_t upTo)
+std::vector<int64_t> Playout::due(PlayoutTime now, int64_t upTo, std::size_t maxCount)
 {
 	std::vector<int64_t> out;
-	if (!capture0_ || next_ < 0)
+	if (!capture0_ || next_ < 0 || maxCount == 0)
 		return out;
 	/* A sender gone quiet (or paused) must not make the receiver invent frames forever. */
 	const PlayoutTime stopAt = lastArrival_ + config_.idleStop + config_.delay;
 	const PlayoutTime until = std::min(now, stopAt);
-	while (next_ <= upTo && dueTime(next_) <= until)
+	/*
+	 * The newest frame due: found by arithmetic, not by walking there, so
+	 * a frame number far ahead costs nothing. A backlog beyond maxBacklog
+	 * is skipped (counted): showing it late would take longer than it lasts.
+	 */
+	if (until < dueTime(next_))
+		return out;
+	const double ahead = std::chrono::duration<double>(until - dueTime(next_)).count() * config_.fps;
+	const int64_t lastDue = std::min(upTo, next_ + static_cast<int64_t>(std::min(ahead, 9.0e15)));
+	const int64_t backlog = static_cast<int64_t>(std::ceil(config_.maxBacklog.count() * config_.fps / 1e6));
+	if (lastDue - next_ > backlog) {
+		skipped_ += static_cast<uint64_t>(lastDue - backlog - next_);
+		next_ = lastDue - backlog;
+	}
+	while (next_ <= upTo && out.size() < maxCount && dueTime(next_) <= until)
 		out.push_back(next_++);
 	return out;
 }

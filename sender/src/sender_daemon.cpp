@@ -15,6 +15,7 @@
 #include "facewire/common/quantization.h"
 #include "facewire/protocol/key_file.h"
 #include "facewire/protocol/replay_window.h"
+#include "facewire/protocol/path_token.h"
 #include "facewire/protocol/secure_channel.h"
 #include "facewire/protocol/traffic_report.h"
 #include "facewire/protocol/sender_session.h"
@@ -67,6 +68,7 @@ private:
 	void sendAll(std::vector<proto::Outgoing> out);
 	void schedulePoll();
 	void onDatagram(transport::PeerId from, std::span<const uint8_t> bytes);
+	void newSessionIdentity();
 	void finish(const char *why);
 	void lingerAfterEnd();
 	void writeStats();
@@ -168,7 +170,9 @@ int SenderDaemon::setUp()
 	link_ = std::move(*link);
 	link_->setReceiveHandler([this](transport::PeerId from, std::span<const uint8_t> bytes) { onDatagram(from, bytes); });
 
-	sessionConfig_.sessionId = proto::SecureChannel::randomSessionId();
+	newSessionIdentity();
+	/* What one member of a group reports must not lower what the others get. */
+	sessionConfig_.groupDestination = dest->kind == transport::TransportKind::UdpMulticast;
 	sessionConfig_.redundancy = config_.redundancy;
 	sessionConfig_.adaptiveRedundancy = config_.adaptiveRedundancy;
 	/*
@@ -180,7 +184,6 @@ int SenderDaemon::setUp()
 		sessionConfig_.sessionRepeatHandshaken = std::chrono::seconds(5);
 	sessionConfig_.maxKbps = config_.maxKbps;
 	sessionConfig_.ipHeaderSize = dest->isV6() ? transport::kUdpIpv6Overhead : transport::kUdpIpv4Overhead;
-	sessionConfig_.authenticatedLink = secure_.has_value();
 	/* Sealing adds 12 bytes: keep every sealed fragment within the 1200-byte datagram. */
 	if (secure_)
 		sessionConfig_.fragmentSize = static_cast<uint16_t>(proto::kMaxSecureFragmentPayload);
@@ -203,6 +206,14 @@ int SenderDaemon::setUp()
 	       secure_ ? "encrypted" : "plain",
 	       config_.maxKbps > 0 ? fmt::format(", {} kbit/s", config_.maxKbps) : std::string());
 	return kSenderExitOk;
+}
+
+/* A session's secrets, all from the CSPRNG: its id, where its sequence starts, its handshake key. */
+void SenderDaemon::newSessionIdentity()
+{
+	sessionConfig_.sessionId = proto::SecureChannel::randomSessionId();
+	sessionConfig_.initialSequence = proto::SecureChannel::randomSessionId();
+	sessionConfig_.tokenKey = proto::randomTokenKey();
 }
 
 void SenderDaemon::sendAll(std::vector<proto::Outgoing> out)
@@ -352,6 +363,15 @@ void SenderDaemon::onFrameTick()
 		++facesMissing_;
 	}
 
+	/* The sequence (and the secure mode's nonce) never wraps: a new session takes over first. */
+	if (session_->running() && session_->exhausted()) {
+		FW_LOG(Proto, info, "session {:08x} sent {} datagrams: starting a new session", sessionConfig_.sessionId,
+		       sessionConfig_.maxDatagrams);
+		sendAll(session_->stop(now(), proto::ByeReason::Restart));
+		newSessionIdentity();
+		session_.emplace(sessionConfig_);
+	}
+
 	if (r.faceFound && !session_->running()) {
 		/* The first face frame is the base texture (and the first keyframe). */
 		/* On a thin link the texture must arrive in seconds, not minutes: it gets a budget. */
@@ -488,6 +508,11 @@ void SenderDaemon::writeStats()
 			 { "quality", textureQuality_ } };
 	j["malformed"] = s.malformed;
 	j["refused"] = s.refused;
+	/* docs/protocol.md, "Threats and what stops them": the handshake and the 3x budget at work. */
+	j["handshake"] = { { "handshakes", s.handshakes }, { "challenges_sent", s.challengesSent },
+			   { "amplification_limited", s.amplificationLimited },
+			   { "intra_requests_ignored", s.intraRequestsIgnored }, { "peers", s.peers },
+			   { "handshaken_peers", s.handshakenPeers } };
 	j["repairs_sent"] = s.repairsSent;
 	j["repairs_capped"] = s.repairsCapped;
 	j["keyframes_dropped"] = s.keyframesDropped;

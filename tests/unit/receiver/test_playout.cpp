@@ -71,11 +71,46 @@ TEST(Playout, LostKeyframesDoNotStallAndSilenceStopsTheClock)
 	/* 1 s idle + 200 ms delay after the last arrival: frames 0..25. */
 	EXPECT_EQ(frames.back(), 25);
 	EXPECT_FALSE(p.nextDue());
-	/* A keyframe later on restarts it where it stopped. */
-	p.onKeyframe(300, t0 + 12s);
-	const auto more = p.due(t0 + 12s);
+	/* A keyframe later on restarts it where it stopped (the gap is within maxBacklog). */
+	p.onKeyframe(200, t0 + 8s);
+	const auto more = p.due(t0 + 8s);
 	ASSERT_FALSE(more.empty());
 	EXPECT_EQ(more.front(), 26);
+	EXPECT_EQ(p.skipped(), 0u);
+}
+
+TEST(Playout, ABacklogBeyondMaxBacklogIsSkippedAndCountedNotWalked)
+{
+	Playout p(config());
+	p.onKeyframe(0, t0);
+	EXPECT_EQ(p.due(t0 + 200ms), (std::vector<int64_t>{ 0 }));
+	/* One keyframe two billion frames on (issue 8, item 3): no walk to it, no allocation for it. */
+	p.onKeyframe(2'000'000'000, t0 + 300ms);
+	const auto burst = p.due(t0 + 300ms, INT64_MAX, 16);
+	ASSERT_EQ(burst.size(), 16u);
+	/* Skipped to 10 s (250 frames) short of the newest due; the rest comes 16 a call. */
+	EXPECT_GT(p.skipped(), 1'000'000'000u);
+	EXPECT_EQ(burst.back() - burst.front(), 15);
+	const auto next = p.due(t0 + 300ms, INT64_MAX, 16);
+	ASSERT_EQ(next.size(), 16u);
+	EXPECT_EQ(next.front(), burst.back() + 1);
+}
+
+TEST(Playout, MaxCountSpreadsABacklogOverCalls)
+{
+	Playout p(config());
+	p.onKeyframe(0, t0);
+	p.onKeyframe(124, t0 + 5s);
+	/* 125 frames due at once (a texture that came late), 16 a call, in order, none lost. */
+	std::vector<int64_t> all;
+	for (int i = 0; i < 10; i++) {
+		auto f = p.due(t0 + 5s + 200ms, 124, 16);
+		all.insert(all.end(), f.begin(), f.end());
+	}
+	ASSERT_EQ(all.size(), 125u);
+	for (std::size_t i = 0; i < all.size(); i++)
+		EXPECT_EQ(all[i], static_cast<int64_t>(i));
+	EXPECT_EQ(p.skipped(), 0u);
 }
 
 TEST(Playout, ResetStartsOver)

@@ -2,6 +2,7 @@
 /* facewire-receiver's work: listen, reassemble, reconstruct, play out to sinks; one io_context thread. */
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,10 @@ struct ReceiverDaemonConfig {
 	std::string candidePath;
 	/* A stats line in the log this often; 0 = never. */
 	double statsIntervalSeconds = 10;
+	/* A SESSION of more pixels than this is refused (the frame and the warp maps scale with it). */
+	uint64_t maxPixels = 3840ull * 2160;
+	/* Secure mode without a return path: a newcomer's clock report must be within this of ours. */
+	double maxClockSkewSeconds = 30;
 };
 
 inline constexpr int kReceiverExitOk = 0;
