@@ -126,7 +126,6 @@ struct ReceiverStats {
 	uint64_t reordered = 0;		/* accepted although older than the newest seen */
 	uint64_t tooOld = 0;		/* behind the sequence window */
 	uint64_t tooFar = 0;		/* implausible forward jump */
-	uint64_t otherSession = 0;	/* data of a session id that is not the current one */
 	uint64_t staleSession = 0;	/* data of a retired session id */
 	uint64_t unexpected = 0;	/* message types a receiver does not take */
 	uint64_t noSession = 0;		/* fragments before the SESSION */
