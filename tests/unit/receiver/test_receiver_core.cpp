@@ -1,0 +1,225 @@
+/* SPDX-License-Identifier: MIT */
+/* ReceiverCore against a real SenderSession, in one process: sinks kept, bombs refused, bursts bounded. */
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "facewire/common/quantization.h"
+#include "facewire/protocol/keyframe_coding.h"
+#include "facewire/protocol/sender_session.h"
+#include "facewire/receiver/receiver_core.h"
+#include "face_fixtures.h"
+
+using namespace facewire;
+using namespace std::chrono_literals;
+namespace proto = facewire::protocol;
+using receiver::CoreClock;
+
+namespace {
+
+constexpr proto::PeerId kSender = 2, kAttacker = 66, kReceiver = 1;
+const CoreClock::time_point t0{ std::chrono::seconds(5000) };
+
+/* What the core did to its sink: every open, close and frame. */
+class CountingSink : public receiver::FrameSink
+{
+public:
+	struct Log {
+		std::vector<cv::Size> opens;
+		int closes = 0;
+		std::vector<cv::Size> frames;
+	};
+	explicit CountingSink(Log &log) : log_(log) {}
+	std::string open(cv::Size size, double) override
+	{
+		log_.opens.push_back(size);
+		return {};
+	}
+	bool write(const cv::Mat &bgr, int64_t) override
+	{
+		log_.frames.push_back(bgr.size());
+		return true;
+	}
+	void close() override { log_.closes++; }
+	std::string describe() const override { return "counting"; }
+
+private:
+	Log &log_;
+};
+
+std::vector<uint8_t> jpeg(cv::Size size)
+{
+	std::vector<uint8_t> bytes;
+	cv::imencode(".jpg", test::syntheticTexture(size), bytes);
+	return bytes;
+}
+
+proto::SessionParams params(uint16_t w, uint16_t h)
+{
+	proto::SessionParams p;
+	p.width = w;
+	p.height = h;
+	p.frameRateNum = 30;
+	p.frameRateDen = 1;
+	return p;
+}
+
+/* A sender streaming the clip face, nodding, and a core receiving it over a 1 ms link. */
+struct Pair {
+	explicit Pair(std::vector<uint8_t> texture, uint32_t id = 0x5e55, cv::Size size = { 512, 512 })
+		: sender(senderConfig(id))
+	{
+		receiver::ReceiverCoreConfig cc;
+		cc.session.challengeKey = proto::TokenKey{ 3 };
+		std::vector<std::unique_ptr<receiver::FrameSink>> sinks;
+		sinks.push_back(std::make_unique<CountingSink>(log));
+		core = std::make_unique<receiver::ReceiverCore>(cc, std::move(sinks), t0);
+		EXPECT_TRUE(sender.start(params(static_cast<uint16_t>(size.width), static_cast<uint16_t>(size.height)),
+					 std::move(texture), 0us).ok());
+	}
+
+	static proto::SenderConfig senderConfig(uint32_t id)
+	{
+		proto::SenderConfig c;
+		c.sessionId = id;
+		c.initialSequence = 0x12345678;
+		c.textureRepeat = 0s;
+		return c;
+	}
+
+	void apply(const receiver::CoreStep &step, proto::SessionTime now)
+	{
+		for (const auto &o : step.send) {
+			ASSERT_TRUE(o.to.has_value());
+			if (*o.to == kSender && senderOn)
+				sender.onDatagram(kReceiver, o.bytes, now);
+			else
+				toOthers += o.bytes.size();
+		}
+	}
+
+	void run(proto::SessionTime from, proto::SessionTime to)
+	{
+		for (proto::SessionTime t = from; t < to; t += 1ms) {
+			if (senderOn && sender.running() && t.count() % 100000 == 0) {
+				common::FeatureVector fv = test::clipFace();
+				for (auto &p : fv)
+					p.y += static_cast<float>(3.0 * std::sin(static_cast<double>(frame) / 10.0));
+				EXPECT_TRUE(sender.pushKeyframe({ frame, common::quantise(fv, 0.5f) }, t).ok());
+				frame += 3;
+			}
+			if (senderOn)
+				for (auto &o : sender.poll(t))
+					apply(core->onDatagram(kSender, o.bytes, t0 + t), t);
+			const std::size_t before = log.frames.size();
+			apply(core->tick(t0 + t), t);
+			maxPerTick = std::max(maxPerTick, log.frames.size() - before);
+		}
+	}
+
+	CountingSink::Log log;
+	proto::SenderSession sender;
+	std::unique_ptr<receiver::ReceiverCore> core;
+	bool senderOn = true;
+	uint32_t frame = 0;
+	uint64_t toOthers = 0;
+	std::size_t maxPerTick = 0;
+};
+
+std::vector<uint8_t> datagram(uint32_t session, uint32_t sequence, const proto::Message &m)
+{
+	auto d = proto::encodeDatagram({ 0, session, sequence }, m);
+	EXPECT_TRUE(d.ok());
+	return d ? *d : std::vector<uint8_t>{};
+}
+
+} /* namespace */
+
+TEST(ReceiverCore, RendersTheStreamAndAForgedSessionChangesNothing)
+{
+	Pair p(jpeg({ 512, 512 }));
+	p.run(0us, 2s);
+	const std::size_t rendered = p.log.frames.size();
+	EXPECT_GT(rendered, 30u);
+	ASSERT_EQ(p.log.opens, std::vector<cv::Size>{ cv::Size(512, 512) });
+
+	/* Issue 8, item 1: a new id and size from another address, then BYEs. */
+	proto::SessionParams forged = params(64, 64);
+	forged.textureSize = 100;
+	forged.fragmentSize = 100;
+	forged.fragmentCount = 1;
+	for (uint32_t i = 0; i < 20; i++)
+		p.apply(p.core->onDatagram(kAttacker, datagram(0xbad, i, proto::Message{ forged }), t0 + 2s), 2s);
+	p.apply(p.core->onDatagram(kAttacker, datagram(0xbad, 30, proto::Message{ proto::Bye{} }), t0 + 2s), 2s);
+	p.apply(p.core->onDatagram(kAttacker, datagram(0x5e55, 0x12345678 + 900, proto::Message{ proto::Bye{} }), t0 + 2s), 2s);
+	p.run(2s, 4s);
+	EXPECT_EQ(p.log.opens, std::vector<cv::Size>{ cv::Size(512, 512) });
+	EXPECT_EQ(p.log.closes, 0);
+	EXPECT_GE(p.log.frames.size(), rendered + 55);
+	for (const cv::Size &s : p.log.frames)
+		EXPECT_EQ(s, cv::Size(512, 512));
+	EXPECT_LE(p.maxPerTick, 16u);
+	const auto stats = p.core->statsJson();
+	EXPECT_GE(stats["refused"]["wrong_address"].get<int>(), 1);
+	EXPECT_EQ(stats["newcomers"]["took_over"].get<int>(), 0);
+}
+
+TEST(ReceiverCore, ATakeoverOfAnotherSizeReopensTheSinksNeverClosesThem)
+{
+	Pair p(jpeg({ 512, 512 }));
+	p.run(0us, 1500ms);
+	ASSERT_GT(p.log.frames.size(), 10u);
+	/* The sender dies; a new one of another size comes from the same address. */
+	p.sender = proto::SenderSession(Pair::senderConfig(0x2222));
+	ASSERT_TRUE(p.sender.start(params(256, 256), jpeg({ 256, 256 }), 1500ms).ok());
+	p.frame = 0;
+	p.run(1500ms, 5s);
+	EXPECT_EQ(p.log.opens, (std::vector<cv::Size>{ { 512, 512 }, { 256, 256 } }));
+	EXPECT_EQ(p.log.closes, 0);
+	EXPECT_EQ(p.log.frames.back(), cv::Size(256, 256));
+	EXPECT_EQ(p.core->session().sessionId(), 0x2222u);
+}
+
+TEST(ReceiverCore, AnImageBombTextureIsRefusedBeforeDecoding)
+{
+	/* A real 64x64 JPEG whose SOF0 declares 60000 x 60000 (3.6 Gpx, ~10 GB decoded). */
+	std::vector<uint8_t> bomb = jpeg({ 64, 64 });
+	for (std::size_t i = 0; i + 9 < bomb.size(); i++)
+		if (bomb[i] == 0xff && bomb[i + 1] == 0xc0) {
+			bomb[i + 5] = bomb[i + 7] = 0xea;
+			bomb[i + 6] = bomb[i + 8] = 0x60;
+			break;
+		}
+	Pair p(bomb, 0x5e55, { 64, 64 });
+	p.run(0us, 1s);
+	EXPECT_EQ(p.core->texturesRefused(), 1u);
+	EXPECT_EQ(p.core->statsJson()["frames"]["reconstructed"].get<int>(), 0);
+}
+
+TEST(ReceiverCore, AFrameNumberFarAheadCannotMakeItRenderMillions)
+{
+	Pair p(jpeg({ 512, 512 }));
+	p.run(0us, 1s);
+	/* Spoofed from the sender's own address, live id and sequence: the frame window refuses it. */
+	proto::KeyframeMessage far{ 70, { proto::codeIntra({ 20'000'000, common::quantise(test::clipFace(), 0.5f) }) } };
+	const auto d = datagram(0x5e55, p.sender.stats().sent.total().datagrams + 0x12345678 + 1, proto::Message{ far });
+	p.apply(p.core->onDatagram(kSender, d, t0 + 1s), 1s);
+	p.run(1s, 2s);
+	EXPECT_EQ(p.core->session().stats().framesOutOfWindow, 1u);
+	EXPECT_LT(p.log.frames.size(), 100u);
+	EXPECT_LE(p.maxPerTick, 16u);
+}
+
+TEST(ReceiverCore, RepliesGoToTheLiveSenderAndGarbageGetsNothing)
+{
+	Pair p(jpeg({ 512, 512 }));
+	p.run(0us, 500ms);
+	for (int i = 0; i < 100; i++) {
+		auto step = p.core->onDatagram(kAttacker, std::vector<uint8_t>{ 0x00 }, t0 + 500ms);
+		for (const auto &o : step.send)
+			EXPECT_EQ(*o.to, kSender);
+	}
+	p.run(500ms, 1500ms);
+	EXPECT_EQ(p.toOthers, 0u);
+	EXPECT_TRUE(p.core->session().senderValidated());
+}
