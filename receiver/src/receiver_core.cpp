@@ -139,8 +139,9 @@ void ReceiverCore::noteDrops(const proto::ReceiverStats &before, CoreClock::time
 		why = "of an ended session";
 	} else if (s.wrongAddress != before.wrongAddress) {
 		why = "of the live session, from an address that is not its sender's";
-	} else if (s.candidates != before.candidates) {
-		why = "a new sender (watched until it proves itself and the live one falls silent)";
+	} else if (s.candidates != before.candidates && s.takeovers == before.takeovers) {
+		why = sessions_ > 0 ? "a new sender (watched until it proves itself and the live one falls silent)"
+				    : "a new sender (watched until it proves itself)";
 	} else if (s.sessionsRefused != before.sessionsRefused) {
 		why = "a SESSION beyond the limits (--max-pixels, frame rate 1-240)";
 	} else if (s.framesOutOfWindow != before.framesOutOfWindow) {
@@ -153,7 +154,8 @@ void ReceiverCore::noteDrops(const proto::ReceiverStats &before, CoreClock::time
 		why = "inconsistent with the session";
 	}
 	if (s.takeovers != before.takeovers)
-		FW_LOG(Proto, info, "session {:08x} took over: the previous one had been silent", session_.sessionId());
+		FW_LOG(Proto, info, "session {:08x} is live: it proved itself{}", session_.sessionId(),
+		       sessions_ > 0 ? " and the previous one had fallen silent" : "");
 	if (!why)
 		return;
 	uint64_t held = 0;
@@ -190,19 +192,6 @@ void ReceiverCore::onSessionStarted(const proto::SessionStarted &s, CoreClock::t
 	byeFrame_.reset();
 	const cv::Size size(params_.width, params_.height);
 	frame_ = cv::Mat(size, CV_8UC3, cv::Scalar(128, 128, 128));
-	/*
-	 * A sink is opened once and told again of every new size or rate: it
-	 * keeps what it recorded (a new numbered file, or letterboxing), never
-	 * truncates (frame_sink.h).
-	 */
-	if (!sinksOpen_ || size != sinkSize_ || pc.fps != sinkFps_) {
-		for (auto &sink : sinks_)
-			if (auto err = sink->open(size, pc.fps); !err.empty())
-				FW_LOG(Sink, error, "{}: {}", sink->describe(), err);
-		sinkSize_ = size;
-		sinkFps_ = pc.fps;
-		sinksOpen_ = true;
-	}
 	FW_LOG(Proto, info, "session {:08x}: {}x{} at {:.3f} fps, N = {}, playout delay {} ms", s.sessionId,
 	       params_.width, params_.height, pc.fps, params_.lookahead, pc.delay.count() / 1000);
 }
@@ -325,6 +314,20 @@ void ReceiverCore::render(int64_t frame, CoreClock::time_point now)
 	} else {
 		/* No texture yet: the frame is still shown (grey, or the last one) and counted. */
 		++framesNoTexture_;
+	}
+	/*
+	 * A sink is opened at the first frame it gets, and told again of every
+	 * new size or rate: it keeps what it recorded (a new numbered file, or
+	 * letterboxing), never truncates (frame_sink.h). A session that never
+	 * renders (a forged SESSION) never touches them.
+	 */
+	if (!sinksOpen_ || frame_.size() != sinkSize_ || playout_.fps() != sinkFps_) {
+		for (auto &sink : sinks_)
+			if (auto err = sink->open(frame_.size(), playout_.fps()); !err.empty())
+				FW_LOG(Sink, error, "{}: {}", sink->describe(), err);
+		sinkSize_ = frame_.size();
+		sinkFps_ = playout_.fps();
+		sinksOpen_ = true;
 	}
 	/* Sinks see one increasing count across sessions: a new sender starts at frame 0 again. */
 	for (auto &sink : sinks_)
