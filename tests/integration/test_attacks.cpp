@@ -37,14 +37,27 @@ constexpr int kStreamFrames = 180;
 	if (!fs::exists(kShared / "clips/talk_d3.mp4")) \
 		GTEST_SKIP() << "no ../shared/clips/talk_d3.mp4"
 
-/* A fresh directory per test: every y4m in it is the receiver's. */
-fs::path testDir(const std::string &name)
-{
-	const fs::path d = scratch() / ("attack-" + name);
-	fs::remove_all(d);
-	fs::create_directories(d);
-	return d;
-}
+/*
+ * A fresh directory per test: every y4m in it is the receiver's. Removed
+ * when the test passed (some runs write hundreds of MB); kept to look at
+ * when it failed.
+ */
+struct ScratchDir {
+	explicit ScratchDir(const std::string &name) : path(scratch() / ("attack-" + name))
+	{
+		fs::remove_all(path);
+		fs::create_directories(path);
+	}
+	~ScratchDir()
+	{
+		if (!::testing::Test::HasFailure())
+			fs::remove_all(path);
+	}
+	ScratchDir(const ScratchDir &) = delete;
+	ScratchDir &operator=(const ScratchDir &) = delete;
+
+	const fs::path path;
+};
 
 std::string udp(uint16_t port) { return "udp://127.0.0.1:" + std::to_string(port); }
 
@@ -181,7 +194,8 @@ std::pair<std::chrono::duration<double>, int> timeSigint(Child &c)
 TEST(Attacks, ForgedSessionAndByesFromAnotherAddressTruncateNothing)
 {
 	REQUIRE_LONG_CLIP();
-	const fs::path dir = testDir("forged-session");
+	const ScratchDir scratchDir("forged-session");
+	const fs::path &dir = scratchDir.path;
 	const uint16_t port = pickPort();
 	Child rx("facewire-receiver", receiverArgs(udp(port), dir), (dir / "rx.log").string());
 	ASSERT_TRUE(waitUntil([&] { return listening(dir / "rx.log"); }, Ms(10000))) << logs(dir);
@@ -238,7 +252,8 @@ TEST(Attacks, ForgedSessionAndByesFromAnotherAddressTruncateNothing)
 TEST(Attacks, SecureReplayOfAnEarlierRunChangesNothing)
 {
 	REQUIRE_LONG_CLIP();
-	const fs::path dir = testDir("secure-replay");
+	const ScratchDir scratchDir("secure-replay");
+	const fs::path &dir = scratchDir.path;
 	const fs::path key = dir / "key";
 	{
 		std::random_device rd;
@@ -350,7 +365,8 @@ TEST(Attacks, HugeSessionAndFarFramesAtAnIdleReceiver)
 	}
 	for (const Case &c : cases) {
 		SCOPED_TRACE(c.name);
-		const fs::path dir = testDir("idle-" + c.name);
+		const ScratchDir scratchDir("idle-" + c.name);
+		const fs::path &dir = scratchDir.path;
 		const uint16_t port = pickPort();
 		Child rx("facewire-receiver", receiverArgs(udp(port), dir, false), (dir / "rx.log").string());
 		ASSERT_TRUE(waitUntil([&] { return listening(dir / "rx.log"); }, Ms(10000))) << logs(dir);
@@ -386,7 +402,8 @@ TEST(Attacks, HugeSessionAndFarFramesAtAnIdleReceiver)
 TEST(Attacks, HugeSessionAndFarFramesMidStream)
 {
 	REQUIRE_LONG_CLIP();
-	const fs::path dir = testDir("midstream-far");
+	const ScratchDir scratchDir("midstream-far");
+	const fs::path &dir = scratchDir.path;
 	const uint16_t port = pickPort();
 	Child rx("facewire-receiver", receiverArgs(udp(port), dir, false), (dir / "rx.log").string());
 	ASSERT_TRUE(waitUntil([&] { return listening(dir / "rx.log"); }, Ms(10000))) << logs(dir);
@@ -435,7 +452,8 @@ TEST(Attacks, HugeSessionAndFarFramesMidStream)
 TEST(Attacks, UnprovenAddressGetsNothingForGarbageAndAtMostThreeTimesItsBytes)
 {
 	REQUIRE_LONG_CLIP();
-	const fs::path dir = testDir("amplification");
+	const ScratchDir scratchDir("amplification");
+	const fs::path &dir = scratchDir.path;
 	const uint16_t port = pickPort();
 	Child rx("facewire-receiver", receiverArgs(udp(port), dir), (dir / "rx.log").string());
 	ASSERT_TRUE(waitUntil([&] { return listening(dir / "rx.log"); }, Ms(10000))) << logs(dir);
@@ -519,7 +537,8 @@ TEST(Attacks, UnprovenAddressGetsNothingForGarbageAndAtMostThreeTimesItsBytes)
  */
 TEST(Attacks, SecureReceiverAnswersUnreadableDatagramsWithinThreeTimesTheirBytes)
 {
-	const fs::path dir = testDir("secure-unreadable");
+	const ScratchDir scratchDir("secure-unreadable");
+	const fs::path &dir = scratchDir.path;
 	const fs::path key = dir / "key";
 	std::ofstream(key) << std::string(64, 'c') << "\n";
 	ASSERT_EQ(chmod(key.c_str(), 0600), 0);
@@ -616,7 +635,8 @@ private:
 /* A TCP receiver with `count` idle connections opened before the sender comes: every frame still arrives. */
 void idleTcpConnectionsRun(const std::string &name, int count, bool comeBack)
 {
-	const fs::path dir = testDir(name);
+	const ScratchDir scratchDir(name);
+	const fs::path &dir = scratchDir.path;
 	const uint16_t port = pickPort();
 	const std::string addr = "tcp://127.0.0.1:" + std::to_string(port);
 	Child rx("facewire-receiver", receiverArgs(addr, dir), (dir / "rx.log").string());
@@ -674,7 +694,8 @@ TEST(Attacks, DISABLED_IdleTcpConnectionsThatComeBackDoNotLockTheSenderOut)
 TEST(Attacks, PreviewServesANewViewerPastIdleStreamsAndRefusesForeignHosts)
 {
 	REQUIRE_LONG_CLIP();
-	const fs::path dir = testDir("preview");
+	const ScratchDir scratchDir("preview");
+	const fs::path &dir = scratchDir.path;
 	const uint16_t port = pickPort(), http = pickPort();
 	const std::string host = "127.0.0.1:" + std::to_string(http);
 	Child rx("facewire-receiver",
@@ -768,7 +789,8 @@ TEST(Attacks, PreviewServesANewViewerPastIdleStreamsAndRefusesForeignHosts)
 TEST(Attacks, DISABLED_NewcomerFloodCostsTheLiveStreamNothing)
 {
 	REQUIRE_LONG_CLIP();
-	const fs::path dir = testDir("newcomer-flood");
+	const ScratchDir scratchDir("newcomer-flood");
+	const fs::path &dir = scratchDir.path;
 	const uint16_t port = pickPort();
 	Child rx("facewire-receiver", receiverArgs(udp(port), dir), (dir / "rx.log").string());
 	ASSERT_TRUE(waitUntil([&] { return listening(dir / "rx.log"); }, Ms(10000))) << logs(dir);
@@ -804,7 +826,8 @@ TEST(Attacks, DISABLED_NewcomerFloodCostsTheLiveStreamNothing)
  */
 TEST(Attacks, DISABLED_KeyframesRacingAheadAreRefusedNotRendered)
 {
-	const fs::path dir = testDir("racing-frames");
+	const ScratchDir scratchDir("racing-frames");
+	const fs::path &dir = scratchDir.path;
 	const uint16_t port = pickPort();
 	Child rx("facewire-receiver", receiverArgs(udp(port), dir, false), (dir / "rx.log").string());
 	ASSERT_TRUE(waitUntil([&] { return listening(dir / "rx.log"); }, Ms(10000))) << logs(dir);
@@ -853,7 +876,8 @@ TEST(Attacks, DISABLED_KeyframesRacingAheadAreRefusedNotRendered)
 TEST(Attacks, DISABLED_UnprovenAddressesDoNotEatAThinLinksRate)
 {
 	REQUIRE_LONG_CLIP();
-	const fs::path dir = testDir("rate-eaten");
+	const ScratchDir scratchDir("rate-eaten");
+	const fs::path &dir = scratchDir.path;
 	const uint16_t port = pickPort();
 	Child rx("facewire-receiver", receiverArgs(udp(port), dir), (dir / "rx.log").string());
 	ASSERT_TRUE(waitUntil([&] { return listening(dir / "rx.log"); }, Ms(10000))) << logs(dir);
@@ -905,7 +929,8 @@ TEST(Attacks, DISABLED_UnprovenAddressesDoNotEatAThinLinksRate)
 TEST(Attacks, DISABLED_AnUnprovenFirstSenderDoesNotHoldAnIdleReceiver)
 {
 	REQUIRE_LONG_CLIP();
-	const fs::path dir = testDir("idle-squatter");
+	const ScratchDir scratchDir("idle-squatter");
+	const fs::path &dir = scratchDir.path;
 	const uint16_t port = pickPort();
 	Child rx("facewire-receiver", receiverArgs(udp(port), dir), (dir / "rx.log").string());
 	ASSERT_TRUE(waitUntil([&] { return listening(dir / "rx.log"); }, Ms(10000))) << logs(dir);
