@@ -44,7 +44,8 @@ void ReceiverSession::track(uint32_t session, PeerId peer, uint32_t sequence, Se
 	pending_.clear();
 	known_.clear();
 	firstFrame_.reset();
-	maxFrame_.reset();
+	anchorFrame_.reset();
+	anchorFromBase_ = false;
 	wantIntra_ = false;
 	texture_ = TextureReassembler(config_.limits.maxTextureSize);
 	have_.clear();
@@ -213,7 +214,7 @@ void ReceiverSession::release(Datagram &d, SessionTime now, std::vector<Receiver
 		}
 		active_ = true;
 		params_ = *s;
-		if (maxFrame_ && *maxFrame_ == s->baseFrame)
+		if (anchorFrame_ && *anchorFrame_ == s->baseFrame)
 			anchorFromBase_ = true;
 		stats_.sessionsStarted++;
 		have_.assign(s->fragmentCount, false);
@@ -286,12 +287,13 @@ bool ReceiverSession::sessionWithinLimits(const SessionParams &s) const
  */
 bool ReceiverSession::frameWithinWindow(uint32_t frame, SessionTime now) const
 {
-	if (!maxFrame_ || anchorFromBase_ || frame <= *maxFrame_)
+	if (!anchorFrame_ || anchorFromBase_ || frame <= *anchorFrame_)
 		return true;
+	/* Against the stream's clock since one fixed anchor: datagram by datagram it cannot be walked ahead. */
 	const double fps = active_ && params_.frameRateDen
 		? double(params_.frameRateNum) / double(params_.frameRateDen) : config_.maxFps;
-	const double seconds = std::chrono::duration<double>(now - maxFrameAt_ + config_.frameLead).count();
-	return double(frame - *maxFrame_) <= seconds * std::min(fps, config_.maxFps);
+	const double seconds = std::chrono::duration<double>(now - anchorAt_ + config_.frameLead).count();
+	return double(frame - *anchorFrame_) <= seconds * std::min(fps, config_.maxFps);
 }
 
 bool ReceiverSession::clockFresh(const Heartbeat &h, SessionTime now) const
@@ -401,7 +403,13 @@ bool ReceiverSession::proven(const Candidate &c) const
 void ReceiverSession::maybeTakeOver(SessionTime now, std::vector<ReceiverEvent> &events)
 {
 	std::erase_if(candidates_, [&](const Candidate &c) { return now - c.lastSeen > config_.sessionTimeout; });
-	if (tracking_ && now - lastAccepted_ < config_.takeoverSilence)
+	/*
+	 * The live session gives way when it fell silent, or, with a way back,
+	 * when it never proved its address within validationGrace while a
+	 * newcomer did (an unproven first sender must not hold the receiver).
+	 */
+	const bool unproven = config_.returnPath && !budget_.validated() && now - started_ >= config_.validationGrace;
+	if (tracking_ && now - lastAccepted_ < config_.takeoverSilence && !unproven)
 		return;
 	auto best = candidates_.end();
 	for (auto c = candidates_.begin(); c != candidates_.end(); ++c)
@@ -486,9 +494,9 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 			 * window, and the first other record re-anchors it freely.
 			 */
 			const bool base = active_ && k.frame == params_.baseFrame;
-			if (!maxFrame_ || (anchorFromBase_ && !base) || k.frame > *maxFrame_) {
-				maxFrame_ = k.frame;
-				maxFrameAt_ = now;
+			if (!anchorFrame_ || (anchorFromBase_ && !base)) {
+				anchorFrame_ = k.frame;
+				anchorAt_ = now;
 				anchorFromBase_ = base;
 			}
 			if (k.frame != m.records.front().frame)
@@ -527,11 +535,12 @@ bool ReceiverSession::send(ReceiverPoll &out, PeerId peer, AmplificationBudget &
 	auto bytes = encodeDatagram({ 0, session, sequence_ }, m);
 	if (!bytes)
 		return false;
-	if (!budget.allows(bytes->size())) {
+	const std::size_t onWire = bytes->size() + config_.sealGrowth;
+	if (!budget.allows(onWire)) {
 		stats_.amplificationLimited++;
 		return false;
 	}
-	budget.onSent(bytes->size());
+	budget.onSent(onWire);
 	sequence_++;
 	const MessageType type = messageType(m);
 	stats_.sent.add(type, bytes->size(), config_.ipHeaderSize);
@@ -680,7 +689,9 @@ SessionTime ReceiverSession::nextWakeup() const
 	for (const Candidate &c : candidates_) {
 		t = std::min(t, c.lastSeen + config_.sessionTimeout + std::chrono::milliseconds(1));
 		/* Only while it is still live then; after that it waits for its next datagram. */
-		const SessionTime when = std::max(lastAccepted_ + config_.takeoverSilence, c.lastSeen);
+		SessionTime when = std::max(lastAccepted_ + config_.takeoverSilence, c.lastSeen);
+		if (config_.returnPath && !budget_.validated())
+			when = std::min(when, std::max(started_ + config_.validationGrace, c.lastSeen));
 		if (c.anySequence && proven(c) && tracking_ && when <= c.lastSeen + config_.candidateLive)
 			t = std::min(t, when);
 		if (config_.returnPath && c.anySequence)

@@ -77,6 +77,9 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 	started_ = now;
 	sequence_ = config_.initialSequence;
 	datagramsSent_ = 0;
+	unicastSent_ = 0;
+	unprovenTokens_ = double(kOverhead + kHeartbeatBodySize + config_.ipHeaderSize);
+	unprovenRefilled_ = now;
 	lastIntra_ = SessionTime{ INT64_MIN / 2 };
 	running_ = true;
 	nextSession_ = now;
@@ -197,7 +200,9 @@ SenderSession::SendVerdict SenderSession::trySend(std::vector<Outgoing> &out, co
 	auto bytes = encodeDatagram({ 0, config_.sessionId, sequence_ }, message);
 	if (!bytes)
 		return SendVerdict::EncodeFailed;
-	const std::size_t wire = bytes->size() + config_.ipHeaderSize;
+	const MessageType type = messageType(message);
+	const std::size_t sealed = bytes->size() + (type == MessageType::Session ? config_.sessionSealGrowth : config_.sealGrowth);
+	const std::size_t wire = sealed + config_.ipHeaderSize;
 	if ((lane == Lane::Priority && !priorityFits(wire, now)) || (lane == Lane::Texture && !textureFits(wire, now)))
 		return SendVerdict::RateLimited;
 	/* The stream destination is configured, not claimed: only return traffic needs a proven address. */
@@ -207,13 +212,27 @@ SenderSession::SendVerdict SenderSession::trySend(std::vector<Outgoing> &out, co
 		if (it == peers_.end())
 			return SendVerdict::Amplification;
 		p = &it->second;
-		if (!p->budget.allows(bytes->size())) {
+		if (!p->budget.allows(sealed)) {
 			stats_.amplificationLimited++;
 			return SendVerdict::Amplification;
 		}
-		p->budget.onSent(bytes->size());
+		if (limited() && !p->budget.validated()) {
+			/* Strangers share a small slice of a thin link, however many they are. */
+			const double rate = config_.unprovenShare * bytesPerSecond();
+			const double depth = std::max(double(kOverhead + kHeartbeatBodySize + config_.ipHeaderSize), rate);
+			const double dt = std::chrono::duration<double>(now - unprovenRefilled_).count();
+			unprovenTokens_ = std::min(depth, unprovenTokens_ + std::max(dt, 0.0) * rate);
+			unprovenRefilled_ = std::max(unprovenRefilled_, now);
+			if (unprovenTokens_ < double(wire)) {
+				stats_.unprovenLimited++;
+				return SendVerdict::Amplification;
+			}
+			unprovenTokens_ -= double(wire);
+		}
+		p->budget.onSent(sealed);
+		p->toIt++;
+		unicastSent_++;
 	}
-	const MessageType type = messageType(message);
 	sequence_++;
 	datagramsSent_++;
 	lastSent_ = now;
@@ -385,7 +404,10 @@ void SenderSession::onLossReport(Peer &p, const Heartbeat &h, SessionTime now)
 	if (p.reported && h.datagrams >= p.lastDatagrams) {
 		const uint32_t got = h.datagrams - p.lastDatagrams;
 		/* The lost count can shrink when a late datagram fills a gap. */
-		const uint32_t lost = h.lost > p.lastLost ? h.lost - p.lastLost : 0;
+		uint32_t lost = h.lost > p.lastLost ? h.lost - p.lastLost : 0;
+		/* Datagrams we sent to other peers took sequence numbers this one never sees. */
+		const uint64_t others = (unicastSent_ - p.unicastAtReport) - (p.toIt - p.toItAtReport);
+		lost = static_cast<uint32_t>(lost > others ? lost - others : 0);
 		if (got + lost > 0) {
 			const double sample = static_cast<double>(lost) / static_cast<double>(got + lost);
 			p.loss = p.measured ? 0.7 * p.loss + 0.3 * sample : sample;
@@ -396,6 +418,8 @@ void SenderSession::onLossReport(Peer &p, const Heartbeat &h, SessionTime now)
 	p.hasTexture = (h.state & kStateTextureComplete) != 0;
 	p.lastDatagrams = h.datagrams;
 	p.lastLost = h.lost;
+	p.unicastAtReport = unicastSent_;
+	p.toItAtReport = p.toIt;
 	adaptRedundancy(now);
 }
 
@@ -622,7 +646,7 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 			 */
 			stats_.refused++;
 			if (q->what & kRequestSession)
-				nextSession_ = std::min(nextSession_, std::max(now, lastSession_ + config_.minSessionGap));
+				nextSession_ = std::min(nextSession_, std::max(now, lastSession_ + config_.unprovenSessionGap));
 			return;
 		}
 		if (q->what & kRequestSession)

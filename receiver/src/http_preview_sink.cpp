@@ -257,7 +257,7 @@ td:last-child{{text-align:right;font-family:monospace}}
 </style></head>
 <body><h1>facewire receiver</h1>
 <main>
-<img id="stream" src="/stream.mjpg{q}" width="{w}" height="{h}" alt="live preview">
+<img id="stream" src="/stream.mjpg{q}"{wh} alt="live preview">
 <section><h2>Counters</h2><table id="counters"><tbody><tr><td>waiting for the receiver's counters</td></tr></tbody></table></section>
 </main>
 <script>
@@ -292,7 +292,10 @@ refresh();
 setInterval(refresh, 1000);
 </script></body></html>
 )",
-			   fmt::arg("q", q), fmt::arg("w", size.width), fmt::arg("h", size.height));
+			   fmt::arg("q", q),
+			   /* Before the first session the size is not known yet: the picture takes its own. */
+			   fmt::arg("wh", size.width > 0 ? fmt::format(R"( width="{}" height="{}")", size.width, size.height)
+							  : std::string()));
 }
 
 /* Scripts only from the page itself, nothing fetched from elsewhere, never framed by another site. */
@@ -307,7 +310,7 @@ public:
 	class Connection;
 
 	Server(const HttpPreviewConfig &config, cv::Size size)
-		: config_(config), size_(size), acceptor_(io_), acceptRetry_(io_)
+		: config_(config), width_(size.width), height_(size.height), acceptor_(io_), acceptRetry_(io_)
 	{
 	}
 
@@ -379,7 +382,18 @@ private:
 	}
 
 	const HttpPreviewConfig config_;
-	const cv::Size size_;
+	/* The page's picture size: set once, by the sink's thread, when the first session opens it. */
+	std::atomic<int> width_, height_;
+
+public:
+	void setSize(cv::Size size)
+	{
+		width_ = size.width;
+		height_ = size.height;
+	}
+	cv::Size size() const { return { width_.load(), height_.load() }; }
+
+private:
 	/* Declared before everything that holds its objects, so it is destroyed last. */
 	net::io_context io_;
 	tcp::acceptor acceptor_;
@@ -590,7 +604,7 @@ private:
 		if (path == "/" || path == "/index.html") {
 			server_.bump(&HttpPreviewCounters::pagesServed);
 			const std::string query = server_.config_.token ? "?token=" + *server_.config_.token : "";
-			respond(http::status::ok, "text/html; charset=utf-8", indexPage(server_.size_, query), keepAlive,
+			respond(http::status::ok, "text/html; charset=utf-8", indexPage(server_.size(), query), keepAlive,
 				true);
 		} else if (path == "/stats.json") {
 			server_.bump(&HttpPreviewCounters::statsServed);
@@ -974,11 +988,34 @@ std::string HttpPreviewSink::validate(const HttpPreviewConfig &config)
 	return {};
 }
 
+std::string HttpPreviewSink::start()
+{
+	if (server_)
+		return {};
+	if (std::string err = validate(config_); !err.empty())
+		return fmt::format("{}: {}", describe(), err);
+	ErrorCode ec;
+	const auto addr = net::ip::make_address(config_.host == "localhost" ? "127.0.0.1" : config_.host, ec);
+	auto server = std::make_unique<Server>(config_, cv::Size());
+	if (std::string err = server->start(addr); !err.empty())
+		return fmt::format("{}: cannot listen: {}", describe(), err);
+	server->setStats(pendingStats_);
+	server_ = std::move(server);
+	FW_LOG(Sink, info, "preview on {}/{}", describe(), config_.token ? " (token required: add ?token=...)" : "");
+	return {};
+}
+
 std::string HttpPreviewSink::open(cv::Size size, double fps)
 {
 	(void)fps; /* the stream runs at most maxFps, whatever the session's rate */
 	if (size.width <= 0 || size.height <= 0)
 		return fmt::format("{}: no frame size", describe());
+	if (server_ && outputSize_.width <= 0) {
+		/* Started early (the port is held from the daemon's start): the first session sets the page's size. */
+		outputSize_ = size;
+		server_->setSize(size);
+		return {};
+	}
 	if (server_) {
 		/* A new session: the viewers stay, the page keeps its size, the frames are letterboxed into it. */
 		if (size != outputSize_)

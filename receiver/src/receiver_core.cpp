@@ -22,6 +22,8 @@ constexpr auto kTextureWait = std::chrono::seconds(10);
 constexpr std::size_t kSessionHistory = 16;
 /* The longest sleep between ticks: stats and signals need the loop now and then. */
 constexpr auto kMaxSleep = std::chrono::milliseconds(100);
+/* Flushing up to the BYE's last frame takes at most this (a stream's last lookahead takes milliseconds). */
+constexpr auto kMaxFlush = std::chrono::seconds(1);
 
 } /* namespace */
 
@@ -99,10 +101,15 @@ void ReceiverCore::renderDue(CoreClock::time_point now, CoreStep &step)
 	if (textureWait(now))
 		return;
 	const int64_t horizon = track_.empty() ? -1 : track_.lastFrame();
-	for (int64_t f : playout_.due(now, horizon, config_.maxFramesPerTick)) {
-		if (byeFrame_ && f > *byeFrame_)
+	/* The budget is real time, whatever clock the caller passes: it is about staying responsive. */
+	const auto began = CoreClock::now();
+	std::size_t n = 0;
+	while (n < config_.maxFramesPerTick && CoreClock::now() - began < config_.maxRenderPerTick) {
+		const auto next = playout_.due(now, horizon, 1);
+		if (next.empty() || (byeFrame_ && next.front() > *byeFrame_))
 			break;
-		render(f, now);
+		render(next.front(), now);
+		n++;
 	}
 }
 
@@ -231,13 +238,16 @@ void ReceiverCore::handle(const proto::ReceiverEvent &event, CoreClock::time_poi
 		FW_LOG(Proto, info, "BYE: last frame {}", b->bye.lastFrame);
 		if (config_.exitAfterBye) {
 			/*
-			 * Flush everything up to the last frame, then leave. Bounded:
-			 * the frame window kept the track within seconds of the
-			 * stream, and playout skips any longer backlog.
+			 * Flush everything up to the last frame, then leave. Bounded
+			 * in time, whatever the frame numbers and picture size.
 			 */
-			if (playout_.nextFrame() >= 0)
-				for (int64_t f : playout_.due(now + std::chrono::hours(1), *byeFrame_, 100000))
-					render(f, now);
+			const auto began = CoreClock::now();
+			while (playout_.nextFrame() >= 0 && CoreClock::now() - began < kMaxFlush) {
+				const auto next = playout_.due(now + std::chrono::hours(1), *byeFrame_, 1);
+				if (next.empty())
+					break;
+				render(next.front(), now);
+			}
 			close();
 			finished_ = true;
 		}

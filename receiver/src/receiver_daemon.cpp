@@ -77,6 +77,10 @@ int ReceiverDaemon::setUp()
 			FW_LOG(Sink, error, "--sink {}: {}", spec, sink.error());
 			return kReceiverExitSink;
 		}
+		if (auto err = (*sink)->start(); !err.empty()) {
+			FW_LOG(Sink, error, "--sink {}: {}", spec, err);
+			return kReceiverExitSink;
+		}
 		sinks.push_back(std::move(*sink));
 	}
 	if (!config_.keyFile.empty() || !config_.keyEnv.empty()) {
@@ -108,6 +112,8 @@ int ReceiverDaemon::setUp()
 	cc.session.challengeKey = proto::randomTokenKey();
 	/* In the secure mode "it opened" proves the key, not the time: a recording of an earlier run must prove it is fresh. */
 	cc.session.requireFresh = secure_.has_value();
+	if (secure_)
+		cc.session.sealGrowth = proto::kSealGrowthReceiver;
 	cc.session.maxPixels = config_.maxPixels;
 	cc.wallMicrosAtStart = std::chrono::duration_cast<std::chrono::microseconds>(
 		std::chrono::system_clock::now().time_since_epoch()).count();

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -95,6 +96,12 @@ std::string VideoSink::open(cv::Size size, double fps)
 
 	std::string output = path_;
 	bool reserved = false;
+	if (!madePath_) {
+		/* ffmpeg -y follows a symbolic link planted at PATH and truncates its target: refuse one. */
+		struct stat st;
+		if (::lstat(path_.c_str(), &st) == 0 && S_ISLNK(st.st_mode))
+			return error_ = fmt::format("video:{}: a symbolic link; give the real path", path_);
+	}
 	if (madePath_) {
 		/* Reserve the name with O_EXCL: an existing file is never handed to ffmpeg -y. */
 		auto created = detail::createNextNumbered(path_);

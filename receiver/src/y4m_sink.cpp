@@ -89,9 +89,11 @@ std::string Y4mSink::startFile()
 {
 	if (!madePath_) {
 		/* The first file of the run is PATH itself, as before re-opens existed. */
-		fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+		/* Never through a symbolic link: one planted at PATH would aim our truncation at its target. */
+		fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOFOLLOW, 0644);
 		if (fd_ < 0)
-			return fmt::format("y4m:{}: {}", path_, std::strerror(errno));
+			return fmt::format("y4m:{}: {}{}", path_, std::strerror(errno),
+					   errno == ELOOP ? " (a symbolic link; give the real path)" : "");
 		madePath_ = true;
 		currentPath_ = path_;
 	} else {

@@ -185,8 +185,12 @@ int SenderDaemon::setUp()
 	sessionConfig_.maxKbps = config_.maxKbps;
 	sessionConfig_.ipHeaderSize = dest->isV6() ? transport::kUdpIpv6Overhead : transport::kUdpIpv4Overhead;
 	/* Sealing adds 12 bytes: keep every sealed fragment within the 1200-byte datagram. */
-	if (secure_)
+	if (secure_) {
 		sessionConfig_.fragmentSize = static_cast<uint16_t>(proto::kMaxSecureFragmentPayload);
+		/* The rate and the 3x budgets count sealed bytes, as they go on the wire. */
+		sessionConfig_.sealGrowth = proto::kSealGrowthSender;
+		sessionConfig_.sessionSealGrowth = proto::kSealGrowthSession;
+	}
 	session_.emplace(sessionConfig_);
 	if (isCameraSpec(config_.input)) {
 		/*

@@ -780,13 +780,14 @@ TEST(Attacks, PreviewServesANewViewerPastIdleStreamsAndRefusesForeignHosts)
  * byte each, again and again, mid-stream. Nothing they send decodes, yet
  * each is a new source address to the receiver's link.
  *
- * Fails now: the UDP link keeps 64 sources and forgets the least recently
- * heard, the live sender too; its next datagram gets a new PeerId, which the
- * session takes for another address: ~20 of 38 keyframes lost, the session
- * restarted by a takeover after 1.5 s of "silence", frames shown twice.
- * Disabled until that is fixed (--gtest_also_run_disabled_tests runs it).
+ * Failed before the fix: the UDP link kept 64 sources and forgot the least
+ * recently heard, the live sender too; its next datagram got a new PeerId,
+ * which the session took for another address: ~20 of 38 keyframes lost, the
+ * session restarted by a takeover after 1.5 s of "silence", frames shown
+ * twice. Now the live sender's source is confirmed (Link::confirmPeer) and
+ * kept through the flood.
  */
-TEST(Attacks, DISABLED_NewcomerFloodCostsTheLiveStreamNothing)
+TEST(Attacks, NewcomerFloodCostsTheLiveStreamNothing)
 {
 	REQUIRE_LONG_CLIP();
 	const ScratchDir scratchDir("newcomer-flood");
@@ -819,12 +820,12 @@ TEST(Attacks, DISABLED_NewcomerFloodCostsTheLiveStreamNothing)
  * them and render about 3 s of frames plus at most one 10 s backlog, not
  * play the attacker's frame numbers at many times real time.
  *
- * Fails now: the window is anchored on the newest frame accepted, so each
- * datagram moves it 10 s on: none refused, ~1200 frames rendered in 3 s
- * (a core busy, ~460 MB of y4m), frame numbers 42,000 after 3 s.
- * Disabled until that is fixed (--gtest_also_run_disabled_tests runs it).
+ * Failed before the fix: the window was anchored on the newest frame
+ * accepted, so each datagram moved it 10 s on: none refused, ~1200 frames
+ * rendered in 3 s (a core busy, ~460 MB of y4m). Now it is anchored once,
+ * on the session's first record.
  */
-TEST(Attacks, DISABLED_KeyframesRacingAheadAreRefusedNotRendered)
+TEST(Attacks, KeyframesRacingAheadAreRefusedNotRendered)
 {
 	const ScratchDir scratchDir("racing-frames");
 	const fs::path &dir = scratchDir.path;
@@ -869,11 +870,12 @@ TEST(Attacks, DISABLED_KeyframesRacingAheadAreRefusedNotRendered)
  * the texture only gets what is left of. The stream must still come as it
  * does without them (Daemons.SixteenKbitLink...: texture within 8 s).
  *
- * Fails now: the texture takes 12-15 s instead of ~4, every one of the 300
- * frames is shown without it, keyframes wait up to 1.2 s and some are dropped.
- * Disabled until that is fixed (--gtest_also_run_disabled_tests runs it).
+ * Failed before the fix: the texture took 12-15 s instead of ~4, every one of
+ * the 300 frames was shown without it, keyframes waited up to 1.2 s. Now all
+ * unproven peers share 5% of the link and bring SESSION forward at most once
+ * a second.
  */
-TEST(Attacks, DISABLED_UnprovenAddressesDoNotEatAThinLinksRate)
+TEST(Attacks, UnprovenAddressesDoNotEatAThinLinksRate)
 {
 	REQUIRE_LONG_CLIP();
 	const ScratchDir scratchDir("rate-eaten");
@@ -922,11 +924,11 @@ TEST(Attacks, DISABLED_UnprovenAddressesDoNotEatAThinLinksRate)
  * receiver; an unproven squatter should not hold it for as long as it
  * likes.
  *
- * Fails now: the squatter keeps the receiver; the real session is never
- * shown and its BYE is a newcomer's.
- * Disabled until that is fixed (--gtest_also_run_disabled_tests runs it).
+ * Failed before the fix: the squatter kept the receiver. Now a live sender
+ * that has not echoed the challenge within a second gives way to a newcomer
+ * that has.
  */
-TEST(Attacks, DISABLED_AnUnprovenFirstSenderDoesNotHoldAnIdleReceiver)
+TEST(Attacks, AnUnprovenFirstSenderDoesNotHoldAnIdleReceiver)
 {
 	REQUIRE_LONG_CLIP();
 	const ScratchDir scratchDir("idle-squatter");

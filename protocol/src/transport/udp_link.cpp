@@ -198,12 +198,21 @@ PeerId UdpLink::peerFor(const asio::ip::udp::endpoint &endpoint)
 	}
 
 	if (peers_.size() >= std::max<std::size_t>(options_.maxPeers, 1)) {
-		/* Forget the source heard least recently, never the configured destination. */
+		/*
+		 * Forget the source heard least recently, never the configured
+		 * destination, and a confirmed one (the live sender) only when
+		 * every other is confirmed: a flood of new source ports must not
+		 * give the live sender a new id.
+		 */
 		auto oldest = peers_.end();
 		for (auto it = peers_.begin(); it != peers_.end(); ++it) {
 			if (destinationPeer_ && it->first == destinationPeer_->value)
 				continue;
-			if (oldest == peers_.end() || it->second.lastHeard < oldest->second.lastHeard)
+			const bool better = oldest == peers_.end() ||
+					    (!it->second.confirmed && oldest->second.confirmed) ||
+					    (!it->second.confirmed == !oldest->second.confirmed &&
+					     it->second.lastHeard < oldest->second.lastHeard);
+			if (better)
 				oldest = it;
 		}
 		if (oldest != peers_.end()) {
@@ -223,6 +232,25 @@ PeerId UdpLink::peerFor(const asio::ip::udp::endpoint &endpoint)
 	if (onPeer_ && (!destinationPeer_ || role_ == Role::Receiver))
 		onPeer_(peer, PeerEvent::Connected);
 	return peer;
+}
+
+void UdpLink::confirmPeer(PeerId peer)
+{
+	const auto it = peers_.find(peer.value);
+	if (it == peers_.end() || it->second.confirmed)
+		return;
+	it->second.confirmed = ++tick_;
+	/* A few at most (restarted senders leave theirs): the oldest confirmation lapses first. */
+	std::size_t confirmed = 0;
+	auto oldest = peers_.end();
+	for (auto i = peers_.begin(); i != peers_.end(); ++i)
+		if (i->second.confirmed) {
+			confirmed++;
+			if (oldest == peers_.end() || i->second.confirmed < oldest->second.confirmed)
+				oldest = i;
+		}
+	if (confirmed > kMaxConfirmedPeers)
+		oldest->second.confirmed = 0;
 }
 
 void UdpLink::send(std::span<const uint8_t> bytes, std::optional<PeerId> to)

@@ -12,6 +12,9 @@
 
 namespace facewire::protocol::transport {
 
+/* Confirmed sources kept against floods; more are a restart loop's leftovers. */
+inline constexpr std::size_t kMaxConfirmedPeers = 4;
+
 class UdpLink final : public Link
 {
 public:
@@ -25,6 +28,7 @@ public:
 	void setReceiveHandler(ReceiveHandler handler) override { onReceive_ = std::move(handler); }
 	void setPeerHandler(PeerHandler handler) override { onPeer_ = std::move(handler); }
 	void send(std::span<const uint8_t> bytes, std::optional<PeerId> to = {}) override;
+	void confirmPeer(PeerId peer) override;
 	void close() override;
 	std::size_t peerCount() const override { return peers_.size(); }
 	std::optional<std::string> peerAddress(PeerId peer) const override;
@@ -37,6 +41,8 @@ private:
 	struct Peer {
 		asio::ip::udp::endpoint endpoint;
 		uint64_t lastHeard = 0;
+		/* confirmPeer(): kept against a flood of new sources (0 = not confirmed, else when). */
+		uint64_t confirmed = 0;
 	};
 
 	UdpLink(asio::io_context &io, const LinkOptions &options, Role role);

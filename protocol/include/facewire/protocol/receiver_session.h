@@ -47,6 +47,11 @@ struct ReceiverConfig {
 	/* Ended or replaced session ids whose late datagrams are ignored. */
 	std::size_t retiredSessions = 4;
 	std::size_t ipHeaderSize = kUdpIpv4HeaderSize;
+	/*
+	 * Bytes the channel adds to each datagram we send (the secure mode's
+	 * tag and endpoint id, 20): the 3x budgets count what goes on the wire.
+	 */
+	std::size_t sealGrowth = 0;
 
 	/* ---- who may take the stream over (docs/protocol.md, "Threats") ---- */
 	/* Keys our path challenges; random per run, chosen by the caller. */
@@ -62,6 +67,12 @@ struct ReceiverConfig {
 	SessionTime takeoverSilence = std::chrono::milliseconds(1500);
 	/* A newcomer must have been heard this recently to take over. */
 	SessionTime candidateLive = std::chrono::seconds(1);
+	/*
+	 * With a way back, a live sender that has not echoed our challenge
+	 * this long after it was first heard gives way to a newcomer that has
+	 * (a real sender answers within a round trip).
+	 */
+	SessionTime validationGrace = std::chrono::seconds(1);
 	/* Newcomers (session id, address) watched at once; unproven ones are evicted first. */
 	std::size_t maxCandidates = 4;
 	/* Wall clock (microseconds since the Unix epoch) at SessionTime 0; 0 = unknown, no clock check. */
@@ -73,7 +84,7 @@ struct ReceiverConfig {
 	uint64_t maxPixels = 3840ull * 2160;
 	double minFps = 1;
 	double maxFps = 240;
-	/* A keyframe may name a frame at most this far ahead of the session's elapsed time. */
+	/* A keyframe may name a frame at most this far ahead of the stream's clock since its first record. */
 	SessionTime frameLead = std::chrono::seconds(10);
 	/*
 	 * No fragment this long after a SESSION that came first: it was a
@@ -269,9 +280,9 @@ private:
 	std::vector<KeyframeRecord> pending_;	/* resolved before the SESSION */
 	std::map<uint32_t, bool> known_;	/* keyframe frame -> resolved, not yet final */
 	std::optional<uint32_t> firstFrame_;
-	/* The newest frame resolved (the base frame's repeats aside), and when: the frame window's anchor. */
-	std::optional<uint32_t> maxFrame_;
-	SessionTime maxFrameAt_{ 0 };
+	/* The frame window's anchor: the session's first record (the base frame's only until another comes), and when. */
+	std::optional<uint32_t> anchorFrame_;
+	SessionTime anchorAt_{ 0 };
 	bool anchorFromBase_ = false;
 	bool wantIntra_ = false;
 

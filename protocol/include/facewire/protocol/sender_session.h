@@ -62,6 +62,9 @@ struct SenderConfig {
 	/* Link rate, UDP/IP headers included; 0 = unlimited. */
 	double maxKbps = 0;
 	std::size_t ipHeaderSize = kUdpIpv4HeaderSize;
+	/* Bytes the channel adds to each datagram (the secure mode's tag, 12; SESSION 28): budgets count the wire. */
+	std::size_t sealGrowth = 0;
+	std::size_t sessionSealGrowth = 0;
 	/* BASE_TEXTURE payload per datagram; 0 = chosen from maxKbps (an eighth of a second's budget). */
 	uint16_t fragmentSize = 0;
 	/* HEARTBEAT to the stream destination after this long without sending anything; 0 = never. */
@@ -83,6 +86,13 @@ struct SenderConfig {
 	/* The least gap between two challenge replies to one unproven peer. */
 	SessionTime challengeReplyGap = std::chrono::milliseconds(100);
 	/*
+	 * With maxKbps: what all unproven peers together may take of the link
+	 * (challenge replies), so that strangers cannot starve the stream.
+	 */
+	double unprovenShare = 0.05;
+	/* An unproven REQUEST SESSION brings the next repeat forward, but not closer than this to the last one. */
+	SessionTime unprovenSessionGap = std::chrono::seconds(1);
+	/*
 	 * Datagrams one session may send before it must give way to a new
 	 * session id: the sequence (and the secure mode's nonce) never wraps.
 	 * BYE may still go past it.
@@ -99,6 +109,7 @@ struct SenderStats {
 	uint64_t refused = 0;		/* requests/NACKs from peers that are not handshaken */
 	uint64_t challengesSent = 0;	/* HEARTBEATs carrying a token to an unproven peer */
 	uint64_t amplificationLimited = 0;	/* datagrams held back: an unproven peer's 3x budget */
+	uint64_t unprovenLimited = 0;	/* challenge replies held back: the unproven share of the link */
 	uint64_t intraRequestsIgnored = 0;	/* REQUEST intra within intraRequestGap of the last one */
 	uint64_t handshakes = 0;	/* peers that proved themselves */
 	uint64_t repairsSent = 0;	/* fragments sent to a peer on NACK or REQUEST */
@@ -188,6 +199,8 @@ private:
 		bool hasTexture = false;
 		uint32_t lastDatagrams = 0, lastLost = 0;
 		double loss = 0;
+		/* Unicast datagrams (to it, to anyone) at its last report: the others' are gaps in its sequence, not loss. */
+		uint64_t toItAtReport = 0, unicastAtReport = 0, toIt = 0;
 	};
 
 	double bytesPerSecond() const { return config_.maxKbps * 1000.0 / 8.0; }
@@ -224,6 +237,9 @@ private:
 	KeyframeEncoder encoder_;
 	uint32_t sequence_ = 0;
 	uint64_t datagramsSent_ = 0;
+	uint64_t unicastSent_ = 0;
+	double unprovenTokens_ = 0;
+	SessionTime unprovenRefilled_{ 0 };
 	SessionTime lastIntra_{ INT64_MIN / 2 };
 	uint32_t lastFrame_ = 0;
 

@@ -38,6 +38,13 @@ public:
 	virtual std::string describe() const = 0;
 	/* The receiver's counters as a JSON object text, for sinks that show them (http); others ignore it. */
 	virtual void updateStats(const std::string &json) { (void)json; }
+	/*
+	 * Called once at the daemon's start, before any session: takes what must
+	 * be held from the start (the http sink's listening port, which another
+	 * local user could otherwise bind first). Empty or why it cannot; the
+	 * daemon then exits. Most sinks have nothing to take.
+	 */
+	virtual std::string start() { return {}; }
 };
 
 } /* namespace facewire::receiver */

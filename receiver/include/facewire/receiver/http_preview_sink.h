@@ -113,6 +113,8 @@ public:
 	void close() override;
 	std::string describe() const override;
 	void updateStats(const std::string &json) override;
+	/* Binds and serves at once, before any session, so that nobody else can take the port meanwhile. */
+	std::string start() override;
 
 	/* The bound port, after open(). */
 	uint16_t port() const;

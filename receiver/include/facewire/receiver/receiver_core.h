@@ -36,6 +36,8 @@ struct ReceiverCoreConfig {
 	std::string candidePath;
 	/* Frames rendered per call at most: a backlog drains over several ticks and signals stay honoured. */
 	std::size_t maxFramesPerTick = 16;
+	/* ... and no more once a call has rendered this long (big pictures at high rates). */
+	std::chrono::milliseconds maxRenderPerTick{ 100 };
 	/* Wall clock (microseconds since the Unix epoch) at `start`: capture-to-display latency. */
 	int64_t wallMicrosAtStart = 0;
 };

@@ -170,6 +170,40 @@ TEST(UdpLink, PeerCapEvictsLeastRecentlyHeard)
 	EXPECT_NE(got[2].from, got[0].from);
 }
 
+TEST(UdpLink, AConfirmedSourceKeepsItsIdThroughAFloodOfNewPorts)
+{
+	asio::io_context io;
+	LinkOptions options;
+	options.maxPeers = 4;
+	auto receiver = openReceiverLink(io, literal("udp://127.0.0.1:0"), options);
+	ASSERT_TRUE(receiver.ok());
+	std::vector<Received> got;
+	collect(**receiver, got);
+	Address dest = literal("udp://127.0.0.1:0");
+	dest.port = (*receiver)->localPort();
+	auto live = openSenderLink(io, dest);
+	ASSERT_TRUE(live.ok());
+	(*live)->send(bytesOf({ 1 }));
+	ASSERT_TRUE(runUntil(io, [&] { return got.size() == 1; }));
+	const PeerId liveId = got[0].from;
+	(*receiver)->confirmPeer(liveId);
+
+	/* 20 new source ports, each heard after the live one: the table holds 4. */
+	std::vector<std::unique_ptr<Link>> flood;
+	for (int i = 0; i < 20; ++i) {
+		auto s = openSenderLink(io, dest);
+		ASSERT_TRUE(s.ok());
+		flood.push_back(std::move(*s));
+		flood.back()->send(bytesOf({ 2 }));
+		ASSERT_TRUE(runUntil(io, [&] { return got.size() == std::size_t(i + 2); }));
+	}
+	EXPECT_GE((*receiver)->counters().peersEvicted, 16u);
+	(*live)->send(bytesOf({ 3 }));
+	ASSERT_TRUE(runUntil(io, [&] { return got.size() == 22; }));
+	EXPECT_EQ(got.back().from, liveId);
+	EXPECT_TRUE((*receiver)->peerAddress(liveId).has_value());
+}
+
 TEST(UdpLink, HandlerMayDestroyTheLink)
 {
 	asio::io_context io;

@@ -141,8 +141,11 @@ public:
 	 * The daemon's word that `peer` sent a datagram its session accepted
 	 * (authentic, in secure mode). TCP receiver: a confirmed connection is
 	 * never evicted for a newcomer and is not subject to unconfirmedTimeout
-	 * or maxUnconfirmedBytes; unconfirmed ones are. Unknown peers are
-	 * ignored. UDP and the TCP sender: nothing to do.
+	 * or maxUnconfirmedBytes; unconfirmed ones are. UDP: a confirmed source
+	 * keeps its id when a flood of new source ports fills the table (the
+	 * least recently heard unconfirmed one is forgotten instead; at most
+	 * kMaxConfirmedPeers are kept confirmed). Unknown peers are ignored. The
+	 * TCP sender: nothing to do.
 	 */
 	virtual void confirmPeer(PeerId peer) { (void)peer; }
 
