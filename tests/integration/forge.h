@@ -555,13 +555,23 @@ private:
 /* ---- TCP and HTTP from the attacker's side ---------------------------------- */
 
 /* A connected (or connecting) TCP socket to 127.0.0.1:port, or -1. */
-inline int tcpConnect(uint16_t port, bool block = true, int rcvbuf = 0)
+/* `from`: the local IPv4 address to connect from (another host on 127/8), 0 = the default. */
+inline int tcpConnect(uint16_t port, bool block = true, int rcvbuf = 0, uint32_t from = 0)
 {
 	const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC | (block ? 0 : SOCK_NONBLOCK), 0);
 	if (fd < 0)
 		return -1;
 	if (rcvbuf > 0)
 		setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof(rcvbuf));
+	if (from != 0) {
+		sockaddr_in local{};
+		local.sin_family = AF_INET;
+		local.sin_addr.s_addr = htonl(from);
+		if (bind(fd, reinterpret_cast<sockaddr *>(&local), sizeof(local)) != 0) {
+			close(fd);
+			return -1;
+		}
+	}
 	sockaddr_in a{};
 	a.sin_family = AF_INET;
 	a.sin_port = htons(port);

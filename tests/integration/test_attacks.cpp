@@ -584,10 +584,13 @@ TEST(Attacks, SecureReceiverAnswersUnreadableDatagramsWithinThreeTimesTheirBytes
 class Squatters
 {
 public:
+	/* From 127.0.0.2: another host than the real sender's (127.0.0.1), as an attacker's would be. */
+	static constexpr uint32_t kAttackerHost = 0x7f000002;
+
 	Squatters(uint16_t port, int count, bool comeBack) : port_(port), comeBack_(comeBack)
 	{
 		for (int i = 0; i < count; ++i)
-			fds_.push_back(tcpConnect(port));
+			fds_.push_back(tcpConnect(port, true, 0, kAttackerHost));
 		allConnected_ = std::all_of(fds_.begin(), fds_.end(), [](int fd) { return fd >= 0; });
 		thread_ = std::thread([this] { run(); });
 	}
@@ -618,7 +621,7 @@ private:
 					continue;
 				close(fds_[i]);
 				closed_++;
-				fds_[i] = comeBack_ ? tcpConnect(port_) : -1;
+				fds_[i] = comeBack_ ? tcpConnect(port_, true, 0, kAttackerHost) : -1;
 			}
 		}
 	}
@@ -675,12 +678,14 @@ TEST(Attacks, EightyIdleTcpConnectionsDoNotLockTheSenderOut)
  * unconfirmed squatters. A sender that has not yet said anything on its
  * connection is just the newest of them.
  *
- * Fails now: the sender says nothing on a new connection, so it is evicted
- * as the oldest unconfirmed one within milliseconds, again at every reconnect
- * (its link wrote 3-5 datagrams of 60, the receiver saw none or only BYE).
- * Disabled until that is fixed (--gtest_also_run_disabled_tests runs it).
+ * Failed before the fix: the sender's connection was evicted as the oldest
+ * unconfirmed one within milliseconds, again at every reconnect (its link
+ * wrote 3-5 datagrams of 60). Now at the cap the host holding the most
+ * unconfirmed connections gives one up, so squatters churn their own slots.
+ * (Squatters from as many hosts as there are slots would still win: per-host
+ * fairness is what a receiver can do without knowing the key.)
  */
-TEST(Attacks, DISABLED_IdleTcpConnectionsThatComeBackDoNotLockTheSenderOut)
+TEST(Attacks, IdleTcpConnectionsThatComeBackDoNotLockTheSenderOut)
 {
 	REQUIRE_LONG_CLIP();
 	idleTcpConnectionsRun("tcp-idle-returning", 80, true);

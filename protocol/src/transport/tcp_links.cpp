@@ -2,6 +2,8 @@
 /* The TCP links: connect with exponential backoff; accept, cap, time out and evict unconfirmed connections. */
 #include "tcp_links.h"
 
+#include <map>
+
 #include <algorithm>
 #include <vector>
 
@@ -194,9 +196,11 @@ void TcpReceiverLink::accept()
 			socket.close(ignored);
 		} else if (shared->alive) {
 			const PeerId peer{ nextPeer_++ };
+			std::error_code endpointError;
+			const asio::ip::address host = socket.remote_endpoint(endpointError).address();
 			auto connection = std::make_shared<TcpConnection>(std::move(socket), peer, shared);
 			const Clock::time_point now = Clock::now();
-			connections_[peer.value] = Slot{ connection, now, now };
+			connections_[peer.value] = Slot{ connection, now, now, 0, false, host };
 			shared->counters.peersAccepted++;
 			connection->start();
 			if (shared->onPeer)
@@ -212,15 +216,25 @@ void TcpReceiverLink::accept()
 }
 
 /*
- * Idle connections must not lock the real sender out: at the cap the
- * oldest unconfirmed connection makes room. Its Disconnected event is
- * reported as for any close.
+ * Idle connections must not lock the real sender out: at the cap an
+ * unconfirmed connection makes room, the oldest of the host that holds the
+ * most unconfirmed ones. Squatters that reconnect at once then churn their
+ * own host's slots, not a real sender's newly made connection. Its
+ * Disconnected event is reported as for any close.
  */
 bool TcpReceiverLink::evictOldestUnconfirmed()
 {
-	/* Ids grow with every accept, so the first unconfirmed one is the oldest. */
+	std::map<asio::ip::address, std::size_t> perHost;
+	for (const auto &[id, slot] : connections_)
+		if (!slot.confirmed)
+			perHost[slot.host]++;
+	if (perHost.empty())
+		return false;
+	const auto greedy = std::max_element(perHost.begin(), perHost.end(),
+					     [](const auto &a, const auto &b) { return a.second < b.second; });
+	/* Ids grow with every accept, so the first one found is that host's oldest. */
 	for (auto &[id, slot] : connections_) {
-		if (slot.confirmed)
+		if (slot.confirmed || slot.host != greedy->first)
 			continue;
 		const std::shared_ptr<TcpConnection> victim = slot.connection;
 		shared_->counters.peersEvicted++;

@@ -94,6 +94,8 @@ private:
 		Clock::time_point lastHeard;
 		std::size_t unconfirmedBytes = 0;
 		bool confirmed = false;
+		/* The remote host (not port): a host with many unconfirmed connections gives them up first. */
+		asio::ip::address host;
 	};
 
 	void accept();

@@ -261,6 +261,43 @@ TEST(TcpLinkCap, IdleConnectionsCannotLockOutTheSender)
 	EXPECT_TRUE(closedByPeer(io, idle.front()));
 }
 
+TEST(TcpLinkCap, TheHostWithTheMostUnconfirmedConnectionsGivesOneUp)
+{
+	/* Squatters from one host (127.0.0.2) that come back at once must churn their own slots. */
+	asio::io_context io;
+	LinkOptions options;
+	options.maxPeers = 8;
+	auto receiver = tcpReceiver(io, options);
+	ASSERT_TRUE(receiver);
+	const auto fromHost2 = [&] {
+		asio::ip::tcp::socket socket(io);
+		socket.open(asio::ip::tcp::v4());
+		socket.bind({ asio::ip::make_address_v4("127.0.0.2"), 0 });
+		socket.connect({ asio::ip::address_v4::loopback(), receiver->localPort() });
+		return socket;
+	};
+	std::vector<asio::ip::tcp::socket> squatters;
+	for (int i = 0; i < 7; i++)
+		squatters.push_back(fromHost2());
+	/* Another host's connection, unconfirmed (it has said nothing yet), is the newest... */
+	asio::ip::tcp::socket newcomer = connectTo(io, *receiver);
+	ASSERT_TRUE(runUntil(io, [&] { return receiver->counters().peersAccepted == 8; }));
+	/* ...yet 40 more squatters evict only squatters. */
+	for (int i = 0; i < 40; i++)
+		squatters.push_back(fromHost2());
+	ASSERT_TRUE(runUntil(io, [&] { return receiver->counters().peersAccepted == 48; }));
+	EXPECT_EQ(receiver->counters().peersEvicted, 40u);
+	EXPECT_TRUE(closedByPeer(io, squatters.front()));
+	/* The newcomer is still open: a read would block (give the loop 300 ms to close it, if it were to). */
+	EXPECT_FALSE(runUntil(io, [&] {
+		uint8_t byte;
+		std::error_code ec;
+		newcomer.non_blocking(true);
+		newcomer.read_some(asio::buffer(&byte, 1), ec);
+		return ec && ec != asio::error::would_block;
+	}, std::chrono::milliseconds(300)));
+}
+
 TEST(TcpLinkCap, OneSenderOnlyKeepsTheConfirmedOne)
 {
 	asio::io_context io;
