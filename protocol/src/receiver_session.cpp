@@ -8,6 +8,8 @@ namespace facewire::protocol {
 
 namespace {
 
+/* HEARTBEATs that carry a new token at the handshake pace: all of them lost is rare (0.1% at 10% loss). */
+constexpr unsigned kTokenRepeats = 3;
 /* Keyframe frames awaiting a verdict; older ones are settled first. */
 constexpr std::size_t kMaxKnownFrames = 256;
 /* Keyframes resolved before the SESSION: a few seconds' worth; older ones are dropped and count as lost. */
@@ -33,6 +35,7 @@ void ReceiverSession::track(uint32_t session, PeerId peer, uint32_t sequence, Se
 	challenge_ = pathToken(config_.challengeKey, peer, session);
 	senderToken_ = 0;
 	tokenSent_ = false;
+	tokenRepeats_ = 0;
 	wantSessionReply_ = false;
 	params_ = {};
 	started_ = now;
@@ -264,6 +267,7 @@ void ReceiverSession::onSenderHeartbeat(const Heartbeat &h, SessionTime now, std
 		/* Echo it at once: until then the sender repairs nothing for us. */
 		senderToken_ = h.challenge;
 		tokenSent_ = false;
+		tokenRepeats_ = kTokenRepeats;
 		lastHeartbeat_ = SessionTime{ INT64_MIN / 2 };
 		/* A request refused before the handshake is worth asking again right behind it. */
 		if (!active_ || wantSessionReply_)
@@ -376,6 +380,7 @@ void ReceiverSession::onCandidate(PeerId from, Datagram &d, std::size_t size, Se
 		if (h->challenge != 0 && h->challenge != c.token) {
 			c.token = h->challenge;
 			c.tokenSent = false;
+			c.tokenRepeats = kTokenRepeats;
 			c.lastHeartbeat = SessionTime{ INT64_MIN / 2 };
 		}
 		if (h->clockTime != 0) {
@@ -428,6 +433,7 @@ void ReceiverSession::maybeTakeOver(SessionTime now, std::vector<ReceiverEvent> 
 	budget_ = c.budget;
 	senderToken_ = c.token;
 	tokenSent_ = c.tokenSent;
+	tokenRepeats_ = c.tokenRepeats;
 	stats_.takeovers++;
 	window_.accept(c.newestSequence);
 	/* Its SESSION was seen while it waited; ask again for the base frame's keyframe that came with it. */
@@ -548,6 +554,17 @@ bool ReceiverSession::send(ReceiverPoll &out, PeerId peer, AmplificationBudget &
 	return true;
 }
 
+/*
+ * Until the handshake is done both ways (no token yet, or the token not yet
+ * sent a few times) a lost HEARTBEAT would cost a whole interval, and on a
+ * lossy link repairs wait for it: heartbeats go faster then.
+ */
+SessionTime ReceiverSession::heartbeatGap(uint64_t token, unsigned repeats) const
+{
+	return token == 0 || repeats > 0 ? std::min(config_.heartbeatInterval, config_.handshakeHeartbeatInterval)
+					 : config_.heartbeatInterval;
+}
+
 Heartbeat ReceiverSession::heartbeat() const
 {
 	Heartbeat h;
@@ -614,15 +631,18 @@ ReceiverPoll ReceiverSession::poll(SessionTime now)
 
 	/* Newcomers: our challenge, and their token back once they sent one. Within their 3x budget. */
 	for (Candidate &c : candidates_) {
-		if (!c.anySequence || now - c.lastHeartbeat < config_.heartbeatInterval)
+		if (!c.anySequence || now - c.lastHeartbeat < heartbeatGap(c.token, c.tokenRepeats))
 			continue;
 		Heartbeat h;
 		h.role = PeerRole::Receiver;
 		h.echoSequence = c.newestSequence;
 		h.challenge = c.challenge;
 		h.response = c.token;
-		if (send(out, c.peer, c.budget, c.session, Message{ h }))
+		if (send(out, c.peer, c.budget, c.session, Message{ h })) {
 			c.tokenSent = c.token != 0;
+			if (c.token != 0 && c.tokenRepeats > 0)
+				c.tokenRepeats--;
+		}
 		c.lastHeartbeat = now;
 	}
 	/* Sealed under a key we lack: the SESSION brings the key (an unproven request brings the next repeat forward). */
@@ -636,9 +656,12 @@ ReceiverPoll ReceiverSession::poll(SessionTime now)
 	if (!tracking_)
 		return out;
 
-	if (now - lastHeartbeat_ >= config_.heartbeatInterval) {
-		if (send(out, senderPeer_, budget_, streamId_, Message{ heartbeat() }))
+	if (now - lastHeartbeat_ >= heartbeatGap(senderToken_, tokenRepeats_)) {
+		if (send(out, senderPeer_, budget_, streamId_, Message{ heartbeat() })) {
 			tokenSent_ = senderToken_ != 0;
+			if (senderToken_ != 0 && tokenRepeats_ > 0)
+				tokenRepeats_--;
+		}
 		lastHeartbeat_ = now;
 	}
 
@@ -695,13 +718,13 @@ SessionTime ReceiverSession::nextWakeup() const
 		if (c.anySequence && proven(c) && tracking_ && when <= c.lastSeen + config_.candidateLive)
 			t = std::min(t, when);
 		if (config_.returnPath && c.anySequence)
-			t = std::min(t, c.lastHeartbeat + config_.heartbeatInterval);
+			t = std::min(t, c.lastHeartbeat + heartbeatGap(c.token, c.tokenRepeats));
 		if (config_.returnPath && c.wantSession)
 			t = std::min(t, c.lastSessionRequest + config_.sessionRequestInterval);
 	}
 	if (!config_.returnPath || !tracking_)
 		return t;
-	t = std::min(t, lastHeartbeat_ + config_.heartbeatInterval);
+	t = std::min(t, lastHeartbeat_ + heartbeatGap(senderToken_, tokenRepeats_));
 	if (!active_ || wantSessionReply_)
 		t = std::min(t, lastSessionRequest_ + config_.sessionRequestInterval);
 	if (active_ && tokenSent_ && wantIntra_)

@@ -25,6 +25,8 @@ constexpr uint16_t kMinAutoFragment = 64;
 
 /* Reported loss below which the second redundant record is dropped (a loss every 50 datagrams). */
 constexpr double kLowLoss = 0.02;
+/* Datagrams a loss sample must cover. */
+constexpr uint32_t kMinLossSample = 16;
 
 } /* namespace */
 
@@ -400,6 +402,7 @@ SessionTime SenderSession::nextWakeup() const
 
 void SenderSession::onLossReport(Peer &p, const Heartbeat &h, SessionTime now)
 {
+	p.hasTexture = (h.state & kStateTextureComplete) != 0;
 	/* A restarted receiver counts from 0 again: take its numbers as the new baseline. */
 	if (p.reported && h.datagrams >= p.lastDatagrams) {
 		const uint32_t got = h.datagrams - p.lastDatagrams;
@@ -408,14 +411,20 @@ void SenderSession::onLossReport(Peer &p, const Heartbeat &h, SessionTime now)
 		/* Datagrams we sent to other peers took sequence numbers this one never sees. */
 		const uint64_t others = (unicastSent_ - p.unicastAtReport) - (p.toIt - p.toItAtReport);
 		lost = static_cast<uint32_t>(lost > others ? lost - others : 0);
-		if (got + lost > 0) {
-			const double sample = static_cast<double>(lost) / static_cast<double>(got + lost);
-			p.loss = p.measured ? 0.7 * p.loss + 0.3 * sample : sample;
-			p.measured = true;
+		/*
+		 * A sample needs enough datagrams to mean something: heartbeats
+		 * come faster during a handshake, and two datagrams without a loss
+		 * say nothing about a 10% link. Until then the baseline stays.
+		 */
+		if (got + lost < kMinLossSample) {
+			adaptRedundancy(now);
+			return;
 		}
+		const double sample = static_cast<double>(lost) / static_cast<double>(got + lost);
+		p.loss = p.measured ? 0.7 * p.loss + 0.3 * sample : sample;
+		p.measured = true;
 	}
 	p.reported = true;
-	p.hasTexture = (h.state & kStateTextureComplete) != 0;
 	p.lastDatagrams = h.datagrams;
 	p.lastLost = h.lost;
 	p.unicastAtReport = unicastSent_;

@@ -34,6 +34,8 @@ struct ReceiverConfig {
 	/* Silence after which another session's data, or a sequence jump, is taken. */
 	SessionTime sessionTimeout = std::chrono::seconds(3);
 	SessionTime heartbeatInterval = std::chrono::seconds(1);
+	/* ... and while the handshake is not done both ways (within the 3x budget). */
+	SessionTime handshakeHeartbeatInterval = std::chrono::milliseconds(200);
 	SessionTime sessionRequestInterval = std::chrono::milliseconds(500);
 	/* Least gap between NACK datagrams, and between two NACKs of one fragment. */
 	SessionTime nackInterval = std::chrono::milliseconds(100);
@@ -221,6 +223,7 @@ private:
 		uint64_t challenge = 0;		/* ours for it */
 		uint64_t token = 0;		/* its token for us */
 		bool tokenSent = false;
+		unsigned tokenRepeats = 0;
 		bool fresh = false;		/* its clock report was within maxClockSkew */
 		uint32_t newestSequence = 0;
 		bool anySequence = false;	/* a datagram of it decoded (not only sealed ones we could not open) */
@@ -249,6 +252,7 @@ private:
 	/* The one place a datagram leaves: to `peer`, within `budget` until it is validated. */
 	bool send(ReceiverPoll &out, PeerId peer, AmplificationBudget &budget, uint32_t session, const Message &m);
 	Heartbeat heartbeat() const;
+	SessionTime heartbeatGap(uint64_t token, unsigned repeats) const;
 	std::optional<Nack> dueNack(SessionTime now, bool &exhausted);
 
 	ReceiverConfig config_;
@@ -269,6 +273,7 @@ private:
 	uint64_t challenge_ = 0;
 	uint64_t senderToken_ = 0;
 	bool tokenSent_ = false;	/* a HEARTBEAT carried its token: the sender counts us handshaken */
+	unsigned tokenRepeats_ = 0;	/* HEARTBEATs still to carry a new token at the handshake pace */
 	bool wantSessionReply_ = false;	/* taken over: ask for SESSION (and with it the base keyframe) */
 	std::vector<Candidate> candidates_;
 
