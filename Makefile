@@ -58,9 +58,10 @@ asan: deps
 # the daemon tests under TSan. Daemons write their reports to files (their stderr is
 # the tests' logs): any report fails the stage, whatever the test made of the exit.
 TSAN_TESTS ?= ^(Daemons|LiveSender|Attacks?)\.
-# These fail under TSan on time, not on a race: latency bounds, and fixed sleeps that
-# assume an uninstrumented sender's start-up (1.7 s here; 6 s under TSan).
-TSAN_EXCLUDE ?= ^(Daemons\.UdpLosslessEqualsTheOfflineReconstruction|Daemons\.ReceiverAndSenderRestartsRecover|Attacks\.UnprovenAddressesDoNotEatAThinLinksRate)$$
+# These fail under TSan on time, not on a race: latency and rate bounds, fixed sleeps
+# that assume an uninstrumented sender's start-up (1.7 s here, 6 s under TSan), and a
+# flood sized to what an uninstrumented receiver reads before its socket buffer fills.
+TSAN_EXCLUDE ?= ^(Daemons\.UdpLosslessEqualsTheOfflineReconstruction|Daemons\.ReceiverAndSenderRestartsRecover|Attacks\.UnprovenAddressesDoNotEatAThinLinksRate|Attacks\.NewcomerFloodCostsTheLiveStreamNothing)$$
 tsan: deps
 	@start=$$(date +%s); \
 	cmake -S . -B $(TSAN_BUILD) $(SAN_CMAKE) -DFACEWIRE_SANITIZE=thread >/dev/null && \
