@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 
 namespace facewire::protocol {
 
@@ -27,6 +28,7 @@ constexpr uint16_t kMinAutoFragment = 64;
 constexpr double kLowLoss = 0.02;
 /* Datagrams a loss sample must cover. */
 constexpr uint32_t kMinLossSample = 16;
+constexpr std::size_t kMaxUnicastLog = 4096;
 
 } /* namespace */
 
@@ -79,8 +81,8 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 	started_ = now;
 	sequence_ = config_.initialSequence;
 	datagramsSent_ = 0;
-	unicastSent_ = 0;
-	unprovenTokens_ = double(kOverhead + kHeartbeatBodySize + config_.ipHeaderSize);
+	unicasts_.clear();
+	unprovenTokens_[0] = unprovenTokens_[1] = double(kOverhead + kHeartbeatBodySize + config_.ipHeaderSize);
 	unprovenRefilled_ = now;
 	lastIntra_ = SessionTime{ INT64_MIN / 2 };
 	running_ = true;
@@ -219,21 +221,29 @@ SenderSession::SendVerdict SenderSession::trySend(std::vector<Outgoing> &out, co
 			return SendVerdict::Amplification;
 		}
 		if (limited() && !p->budget.validated()) {
-			/* Strangers share a small slice of a thin link, however many they are. */
+			/*
+			 * Strangers share a small slice of a thin link, however many
+			 * they are; the configured destination has a slice of its own
+			 * (a forger of its address can spend only that one).
+			 */
 			const double rate = config_.unprovenShare * bytesPerSecond();
 			const double depth = std::max(double(kOverhead + kHeartbeatBodySize + config_.ipHeaderSize), rate);
-			const double dt = std::chrono::duration<double>(now - unprovenRefilled_).count();
-			unprovenTokens_ = std::min(depth, unprovenTokens_ + std::max(dt, 0.0) * rate);
+			const double dt = std::max(std::chrono::duration<double>(now - unprovenRefilled_).count(), 0.0);
+			for (double &t : unprovenTokens_)
+				t = std::min(depth, t + dt * rate);
 			unprovenRefilled_ = std::max(unprovenRefilled_, now);
-			if (unprovenTokens_ < double(wire)) {
+			double &tokens = unprovenTokens_[destination_ == *to ? 1 : 0];
+			if (tokens < double(wire)) {
 				stats_.unprovenLimited++;
-				return SendVerdict::Amplification;
+				return SendVerdict::UnprovenShare;
 			}
-			unprovenTokens_ -= double(wire);
+			tokens -= double(wire);
 		}
 		p->budget.onSent(sealed);
-		p->toIt++;
-		unicastSent_++;
+		/* A few seconds of them is all a report can reach back to (reports come every second or so). */
+		if (unicasts_.size() >= kMaxUnicastLog)
+			unicasts_.pop_front();
+		unicasts_.push_back({ datagramsSent_, *to });
 	}
 	sequence_++;
 	datagramsSent_++;
@@ -278,20 +288,25 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 	 * Challenge replies: our token for the peer's address, and its own
 	 * challenge back. Small (one HEARTBEAT for one), within its 3x budget.
 	 */
-	for (auto &[id, p] : peers_) {
-		if (!p.wantChallengeReply || now - p.lastChallengeReply < config_.challengeReplyGap)
-			continue;
+	for (const PeerId id : challengeOrder(now)) {
+		Peer &p = peers_.at(id);
 		Heartbeat h = heartbeat();
 		h.challenge = pathToken(config_.tokenKey, id, config_.sessionId);
 		h.response = p.challenge;
 		const SendVerdict v = trySend(out, Message{ h }, id, Lane::Priority, now);
+		/* The link is full: the rest wait their turn, in order. */
 		if (v == SendVerdict::RateLimited)
 			break;
-		/* Sent, or over its budget: either way this challenge is answered or forfeit. */
+		/* Its share is spent (the destination's own, or all strangers'): it waits, keeping its place. */
+		if (v == SendVerdict::UnprovenShare)
+			continue;
+		/* Sent, or over its own budget: either way this challenge is answered or forfeit. */
 		p.wantChallengeReply = false;
 		p.lastChallengeReply = now;
-		if (v == SendVerdict::Sent)
+		if (v == SendVerdict::Sent) {
+			p.challengeReplies++;
 			stats_.challengesSent++;
+		}
 	}
 
 	for (auto &[id, p] : peers_) {
@@ -400,16 +415,19 @@ SessionTime SenderSession::nextWakeup() const
 
 /* ---- peers -------------------------------------------------------------- */
 
-void SenderSession::onLossReport(Peer &p, const Heartbeat &h, SessionTime now)
+void SenderSession::onLossReport(PeerId id, Peer &p, const Heartbeat &h, SessionTime now)
 {
 	p.hasTexture = (h.state & kStateTextureComplete) != 0;
+	/* The newest datagram it had seen, as a send index; a peer cannot claim one not sent yet. */
+	const uint64_t echoed = std::min<uint64_t>(uint32_t(h.echoSequence - config_.initialSequence) + uint64_t(1),
+						   datagramsSent_);
 	/* A restarted receiver counts from 0 again: take its numbers as the new baseline. */
 	if (p.reported && h.datagrams >= p.lastDatagrams) {
 		const uint32_t got = h.datagrams - p.lastDatagrams;
 		/* The lost count can shrink when a late datagram fills a gap. */
 		uint32_t lost = h.lost > p.lastLost ? h.lost - p.lastLost : 0;
 		/* Datagrams we sent to other peers took sequence numbers this one never sees. */
-		const uint64_t others = (unicastSent_ - p.unicastAtReport) - (p.toIt - p.toItAtReport);
+		const uint64_t others = unicastsBetween(p.echoedAtReport, echoed, id);
 		lost = static_cast<uint32_t>(lost > others ? lost - others : 0);
 		/*
 		 * A sample needs enough datagrams to mean something: heartbeats
@@ -427,9 +445,43 @@ void SenderSession::onLossReport(Peer &p, const Heartbeat &h, SessionTime now)
 	p.reported = true;
 	p.lastDatagrams = h.datagrams;
 	p.lastLost = h.lost;
-	p.unicastAtReport = unicastSent_;
-	p.toItAtReport = p.toIt;
+	p.echoedAtReport = echoed;
 	adaptRedundancy(now);
+}
+
+/*
+ * Who gets a challenge reply first when the link (or the strangers' share
+ * of it) has room for only a few: proven peers, the configured destination,
+ * then whoever has had the fewest replies, then whoever has waited longest. Peer ids are addresses,
+ * so any order by id would let the strangers that happen to have lower
+ * ports starve a real receiver for as long as they keep asking; and an
+ * address that got its token and never came back with it goes behind one
+ * that never had a reply at all.
+ */
+std::vector<PeerId> SenderSession::challengeOrder(SessionTime now) const
+{
+	std::vector<PeerId> order;
+	for (const auto &[id, p] : peers_)
+		if (p.wantChallengeReply && now - p.lastChallengeReply >= config_.challengeReplyGap)
+			order.push_back(id);
+	std::sort(order.begin(), order.end(), [this](PeerId a, PeerId b) {
+		const Peer &pa = peers_.at(a), &pb = peers_.at(b);
+		return std::tuple(!pa.handshaken, destination_ != a, pa.challengeReplies, pa.challengedSince, a) <
+		       std::tuple(!pb.handshaken, destination_ != b, pb.challengeReplies, pb.challengedSince, b);
+	});
+	return order;
+}
+
+uint64_t SenderSession::unicastsBetween(uint64_t from, uint64_t to, PeerId except) const
+{
+	if (to <= from)
+		return 0;
+	const auto first = std::lower_bound(unicasts_.begin(), unicasts_.end(), from,
+					    [](const Unicast &u, uint64_t i) { return u.index < i; });
+	uint64_t n = 0;
+	for (auto it = first; it != unicasts_.end() && it->index < to; ++it)
+		n += it->to != except;
+	return n;
 }
 
 void SenderSession::adaptRedundancy(SessionTime now)
@@ -632,17 +684,21 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 				p->budget.validate();
 				stats_.handshakes++;
 			} else {
+				if (!p->wantChallengeReply)
+					p->challengedSince = now;
 				p->wantChallengeReply = true;
 				p->challenge = h->challenge;
 			}
 		} else if (p->handshaken && h->challenge != 0 && h->challenge != p->challenge) {
 			/* A handshaken peer validating our path again (a receiver restarted at the same address). */
+			if (!p->wantChallengeReply)
+				p->challengedSince = now;
 			p->wantChallengeReply = true;
 			p->challenge = h->challenge;
 		}
 		/* Loss reports count only from peers that proved themselves. */
 		if (p->handshaken)
-			onLossReport(*p, *h, now);
+			onLossReport(from, *p, *h, now);
 		return;
 	}
 

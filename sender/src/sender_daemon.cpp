@@ -260,6 +260,10 @@ void SenderDaemon::onDatagram(transport::PeerId from, std::span<const uint8_t> b
 	if (!session_ || finished_)
 		return;
 	const proto::SenderStats before = session_->stats();
+	if (const auto dest = link_->destinationPeer())
+		session_->setDestination(dest->value);
+	else
+		session_->setDestination(std::nullopt);
 	if (secure_) {
 		auto opened = secure_->open(bytes, replay_);
 		if (!opened) {

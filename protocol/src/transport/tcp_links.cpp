@@ -118,6 +118,13 @@ void TcpSenderLink::send(std::span<const uint8_t> bytes, std::optional<PeerId> t
 	connection_->send(bytes);
 }
 
+std::optional<PeerId> TcpSenderLink::destinationPeer() const
+{
+	if (!connection_)
+		return std::nullopt;
+	return connection_->id();
+}
+
 std::optional<std::string> TcpSenderLink::peerAddress(PeerId peer) const
 {
 	if (!connection_ || connection_->id() != peer)

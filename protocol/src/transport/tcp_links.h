@@ -41,6 +41,7 @@ public:
 	void close() override;
 	std::size_t peerCount() const override { return connection_ ? 1 : 0; }
 	std::optional<std::string> peerAddress(PeerId peer) const override;
+	std::optional<PeerId> destinationPeer() const override;
 	uint16_t localPort() const override;
 	bool connected() const override { return connection_ != nullptr; }
 

@@ -127,6 +127,13 @@ void UdpLink::close()
 	socket_.close(ec);
 }
 
+std::optional<PeerId> UdpLink::destinationPeer() const
+{
+	if (!destination_ || destination_->address().is_multicast())
+		return std::nullopt;
+	return destinationPeer_;
+}
+
 std::optional<std::string> UdpLink::peerAddress(PeerId peer) const
 {
 	const auto it = peers_.find(peer.value);

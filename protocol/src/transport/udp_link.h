@@ -32,6 +32,7 @@ public:
 	void close() override;
 	std::size_t peerCount() const override { return peers_.size(); }
 	std::optional<std::string> peerAddress(PeerId peer) const override;
+	std::optional<PeerId> destinationPeer() const override;
 	uint16_t localPort() const override;
 	bool connected() const override { return !closed_; }
 	const LinkCounters &counters() const override { return counters_; }

@@ -105,7 +105,9 @@ struct Link {
 	{
 		for (auto &o : sender.poll(now)) {
 			sentLog.emplace_back(now, o.bytes.size());
-			if (!o.to || *o.to == kReceiver)
+			if (auto d = decodeDatagram(o.bytes))
+				newestSent = d->header.sequence;
+			if (!o.to || *o.to == receiverId)
 				if (receiverOn)
 					downPipe.send(std::move(o.bytes), now);
 		}
@@ -124,7 +126,7 @@ struct Link {
 		for (auto &o : p.send)
 			upPipe.send(std::move(o.bytes), now);
 		for (auto &bytes : upPipe.arrived(now))
-			sender.onDatagram(kReceiver, bytes, now);
+			sender.onDatagram(receiverId, bytes, now);
 	}
 
 	void take(std::vector<ReceiverEvent> events)
@@ -182,6 +184,8 @@ struct Link {
 	std::vector<ClockReport> clocks;
 	int byes = 0;
 	std::vector<std::pair<SessionTime, std::size_t>> sentLog;
+	uint32_t newestSent = 0;
+	PeerId receiverId = kReceiver;	/* its address, as the sender knows it */
 };
 
 SenderConfig senderConfig(uint32_t id)
@@ -475,6 +479,111 @@ TEST(SessionLink, RedundancyFollowsTheReportedLoss)
 	ASSERT_TRUE(pinned.sender.start(baseParams(), makeTexture(3000, 26), 0us).ok());
 	pinned.run(0us, 8s);
 	EXPECT_EQ(pinned.sender.stats().redundancy, 3u);
+}
+
+/*
+ * Strangers that see the stream (a tap, a group member) each send a
+ * HEARTBEAT with a challenge every 10 ms, from addresses that sort before
+ * the receiver's. The link has room for about one reply a second to all of
+ * them together. The receiver must still get its token at the first reply
+ * slot after it asks, whether the strangers came just after it or long
+ * before; and the replies to the others (each a sequence number the
+ * receiver never sees) must not count as its loss: the clean link goes to
+ * one record while the texture is missing, as it does without them.
+ *
+ * Failed before: replies went out in address order and a share-limited one
+ * was forfeit, so the strangers with lower ports took every reply (the
+ * handshake waited for a lucky gap: 5 s in the daemon test, and 7.5 s
+ * here).
+ */
+struct StrangerRun {
+	std::optional<SessionTime> heard, handshaken, texture;
+	double worstLoss = 0;
+	bool singleBeforeTexture = false;
+	uint64_t challengesSent = 0, handshakes = 0;
+};
+
+StrangerRun runWithStrangers(SessionTime strangersFrom, SessionTime receiverFrom, SessionTime end, bool destinationKnown)
+{
+	SenderConfig c = senderConfig(0xada4);
+	c.maxKbps = 16;
+	/* Reports take 5-55 ms back: some are in flight when a reply goes out. */
+	Link link(c, {}, {}, { 0, 0, 50ms }, 41);
+	link.receiverId = 1000;
+	link.receiverOn = receiverFrom == 0us;
+	StrangerRun r;
+	if (!link.sender.start(baseParams(), makeTexture(3000, 42), 0us).ok())
+		return r;
+	if (destinationKnown)
+		link.sender.setDestination(link.receiverId);
+	uint32_t seq = 1;
+	for (SessionTime t = 0us; t < end; t += 1ms) {
+		if ((t.count() / 1000) % 200 == 0) {
+			(void)link.sender.pushKeyframe(makeRecord(link.nextFrame, link.rng), t);
+			link.nextFrame += 3;
+		}
+		link.receiverOn = t >= receiverFrom;
+		if (t >= strangersFrom && (t.count() / 1000) % 10 == 7 && !link.sentLog.empty())
+			for (PeerId stranger = 100; stranger < 108; ++stranger) {
+				Heartbeat h;
+				h.role = PeerRole::Receiver;
+				h.echoSequence = link.newestSent;
+				h.challenge = seq;
+				const auto bytes = encodeDatagram({ 0, 0xada4, seq++ }, Message{ h });
+				if (bytes.ok())
+					link.sender.onDatagram(stranger, *bytes, t);
+			}
+		link.step(t);
+		r.worstLoss = std::max(r.worstLoss, link.sender.stats().reportedLoss);
+		if (link.texture.empty() && link.sender.stats().redundancy == 1)
+			r.singleBeforeTexture = true;
+		if (!r.heard && !link.sessions.empty())
+			r.heard = t;
+		if (!r.handshaken && link.sender.stats().handshakes > 0)
+			r.handshaken = t;
+		if (!r.texture && !link.texture.empty())
+			r.texture = t;
+	}
+	r.challengesSent = link.sender.stats().challengesSent;
+	r.handshakes = link.sender.stats().handshakes;
+	return r;
+}
+
+TEST(SessionLink, StrangersAskingForTokensDoNotDelayTheReceiver)
+{
+	/* They come just after the receiver: it asked first, it is answered first. */
+	const StrangerRun soon = runWithStrangers(100ms, 0us, 10s, false);
+	EXPECT_GE(soon.challengesSent, 8u);
+	EXPECT_EQ(soon.handshakes, 1u);
+	ASSERT_TRUE(soon.handshaken.has_value());
+	EXPECT_LT(*soon.handshaken, 1s);
+	EXPECT_EQ(soon.worstLoss, 0.0);
+	EXPECT_TRUE(soon.singleBeforeTexture);
+	ASSERT_TRUE(soon.texture.has_value());
+	EXPECT_LT(*soon.texture, 6s);
+
+	/* They have been at it for 9 s: each had its reply and never came back; the newcomer goes first. */
+	const StrangerRun before = runWithStrangers(0us, 9s, 20s, false);
+	ASSERT_TRUE(before.heard.has_value());
+	ASSERT_TRUE(before.handshaken.has_value());
+	EXPECT_LT(*before.handshaken - *before.heard, 1500ms);
+	EXPECT_EQ(before.worstLoss, 0.0);
+	EXPECT_TRUE(before.texture.has_value());
+
+	/*
+	 * They come first, all at once, and the receiver asks a few ms after
+	 * them: as a stranger it would wait for all eight replies (8 s). The
+	 * transport knows it is the configured destination: its own share.
+	 */
+	const StrangerRun first = runWithStrangers(0us, 0us, 10s, true);
+	ASSERT_TRUE(first.handshaken.has_value());
+	EXPECT_LT(*first.handshaken, 1s);
+	EXPECT_TRUE(first.singleBeforeTexture);
+	ASSERT_TRUE(first.texture.has_value());
+	EXPECT_LT(*first.texture, 6s);
+	const StrangerRun unknown = runWithStrangers(0us, 0us, 10s, false);
+	ASSERT_TRUE(unknown.handshaken.has_value());
+	EXPECT_GT(*unknown.handshaken, 5s) << "the strangers did not come first: the case above tests nothing";
 }
 
 TEST(SessionLink, NextWakeupIsAheadAfterEveryPoll)

@@ -459,8 +459,9 @@ TEST(SessionThreats, GroupReportsNeverLowerRedundancyAndIntraIsCapped)
 	h.response = pathToken(c.tokenKey, kAttacker, 0x5e55);
 	uint32_t n = 0;
 	for (SessionTime t = 500ms; t < 11s; t += 10ms) {
-		if (t.count() % 100000 == 0)
+		if (t.count() % 100000 == 0) {
 			ASSERT_TRUE(s.pushKeyframe(record(frame += 3), t).ok());
+		}
 		if (t.count() % 1000000 == 0) {
 			h.datagrams = n += 30;
 			s.onDatagram(kAttacker, datagram(0x5e55, n, Message{ h }), t);

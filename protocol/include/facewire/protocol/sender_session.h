@@ -162,6 +162,15 @@ public:
 	/* A datagram from a receiver (HEARTBEAT, NACK, REQUEST). */
 	void onDatagram(PeerId from, std::span<const uint8_t> bytes, SessionTime now);
 
+	/*
+	 * The peer that is the configured destination, if the transport can
+	 * tell (a unicast address seen as a source, a TCP connection). Its
+	 * challenge replies draw on a share of their own: strangers, however
+	 * many, cannot keep it waiting for its token. None: every peer is a
+	 * stranger until proven (multicast).
+	 */
+	void setDestination(std::optional<PeerId> peer) { destination_ = peer; }
+
 	/* Everything due now that the rate allows. */
 	std::vector<Outgoing> poll(SessionTime now);
 
@@ -186,6 +195,8 @@ private:
 		/* Its HEARTBEAT's challenge, to send back with our token. */
 		bool wantChallengeReply = false;
 		uint64_t challenge = 0;
+		SessionTime challengedSince{ 0 };	/* when its wait for a reply began */
+		uint32_t challengeReplies = 0;
 		SessionTime lastChallengeReply{ INT64_MIN / 2 };
 		SessionTime lastSessionReply{ INT64_MIN / 2 };
 		bool wantSession = false;
@@ -199,8 +210,8 @@ private:
 		bool hasTexture = false;
 		uint32_t lastDatagrams = 0, lastLost = 0;
 		double loss = 0;
-		/* Unicast datagrams (to it, to anyone) at its last report: the others' are gaps in its sequence, not loss. */
-		uint64_t toItAtReport = 0, unicastAtReport = 0, toIt = 0;
+		/* Datagrams sent before the newest it had seen at its last report (index, not sequence). */
+		uint64_t echoedAtReport = 0;
 	};
 
 	double bytesPerSecond() const { return config_.maxKbps * 1000.0 / 8.0; }
@@ -213,7 +224,7 @@ private:
 
 	/* How a datagram is paced: the window only, the texture's bucket and reserve, or not at all (BYE). */
 	enum class Lane { Priority, Texture, Unpaced };
-	enum class SendVerdict { Sent, RateLimited, Amplification, Exhausted, EncodeFailed };
+	enum class SendVerdict { Sent, RateLimited, Amplification, UnprovenShare, Exhausted, EncodeFailed };
 	/*
 	 * The one place a datagram leaves: sequence number, rate (window and
 	 * bucket), an unproven peer's 3x budget and the session's datagram
@@ -222,10 +233,11 @@ private:
 	SendVerdict trySend(std::vector<Outgoing> &out, const Message &message, std::optional<PeerId> to, Lane lane,
 			    SessionTime now);
 	bool echoValid(uint32_t echo) const;
+	std::vector<PeerId> challengeOrder(SessionTime now) const;
 	Peer *peer(PeerId id, SessionTime now);
 	void expirePeers(SessionTime now);
 	void queueRepair(Peer &p, uint16_t index, SessionTime now);
-	void onLossReport(Peer &p, const Heartbeat &h, SessionTime now);
+	void onLossReport(PeerId id, Peer &p, const Heartbeat &h, SessionTime now);
 	Heartbeat heartbeat() const;
 	void adaptRedundancy(SessionTime now);
 
@@ -237,8 +249,23 @@ private:
 	KeyframeEncoder encoder_;
 	uint32_t sequence_ = 0;
 	uint64_t datagramsSent_ = 0;
-	uint64_t unicastSent_ = 0;
-	double unprovenTokens_ = 0;
+	/*
+	 * Which datagrams went to one peer only, by send index: each is a gap
+	 * in every other receiver's sequence. A report counts the gaps below
+	 * the newest sequence it has seen, so the ones to subtract are those
+	 * sent between its last two echoes, not between the two reports'
+	 * arrival (replies sent while a report was on its way would be
+	 * counted a report early, and show as loss in the next one).
+	 */
+	struct Unicast {
+		uint64_t index;
+		PeerId to;
+	};
+	std::deque<Unicast> unicasts_;
+	uint64_t unicastsBetween(uint64_t from, uint64_t to, PeerId except) const;
+	std::optional<PeerId> destination_;
+	/* The unproven share's bucket: [0] the strangers', [1] the configured destination's. */
+	double unprovenTokens_[2] = { 0, 0 };
 	SessionTime unprovenRefilled_{ 0 };
 	SessionTime lastIntra_{ INT64_MIN / 2 };
 	uint32_t lastFrame_ = 0;

@@ -79,6 +79,10 @@ TEST_F(TcpLinkTest, RoundTripAndReply)
 	receiver_->send(bytesOf({ 4, 5 }), got_[0].from);
 	ASSERT_TRUE(runUntil(io_, [&] { return replies.size() == 1; }));
 	EXPECT_EQ(replies[0].bytes, bytesOf({ 4, 5 }));
+	/* The one connection is the destination. */
+	ASSERT_TRUE((*sender)->destinationPeer().has_value());
+	EXPECT_EQ(replies[0].from, *(*sender)->destinationPeer());
+	EXPECT_FALSE(receiver_->destinationPeer().has_value());
 
 	const LinkCounters &s = (*sender)->counters();
 	EXPECT_EQ(s.datagramsSent, 3u);

@@ -53,6 +53,10 @@ void roundTrip(const char *listenText, std::size_t overhead)
 	(*receiver)->send(reply);
 	ASSERT_TRUE(runUntil(io, [&] { return atSender.size() == 2; }));
 	EXPECT_EQ(atSender[0].bytes, reply);
+	/* The replies come from the destination itself: the sender link says so; a receiver link has none. */
+	ASSERT_TRUE((*sender)->destinationPeer().has_value());
+	EXPECT_EQ(atSender[0].from, *(*sender)->destinationPeer());
+	EXPECT_FALSE((*receiver)->destinationPeer().has_value());
 
 	const LinkCounters &s = (*sender)->counters();
 	EXPECT_EQ(s.datagramsSent, 1u);
@@ -260,6 +264,8 @@ TEST(UdpLink, MulticastOnLoopback)
 	(*first)->send(bytesOf({ 7 }), a[0].from);
 	ASSERT_TRUE(runUntil(io, [&] { return !replies.empty(); }));
 	EXPECT_EQ(replies[0].bytes, bytesOf({ 7 }));
+	/* A group is never a source: no member's reply is "the destination". */
+	EXPECT_FALSE((*sender)->destinationPeer().has_value());
 }
 
 } /* namespace */

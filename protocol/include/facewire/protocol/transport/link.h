@@ -155,6 +155,13 @@ public:
 	virtual std::size_t peerCount() const = 0;
 	/* The remote address of a peer, if it is known. */
 	virtual std::optional<std::string> peerAddress(PeerId peer) const = 0;
+	/*
+	 * Sender link: the peer that is the configured destination (UDP: its
+	 * address as a source; TCP: the current connection), whose datagrams
+	 * come from where the stream goes anyway. None for a multicast group
+	 * (a group is never a source) and on a receiver link.
+	 */
+	virtual std::optional<PeerId> destinationPeer() const { return std::nullopt; }
 	/* The bound local port (useful after binding port 0). */
 	virtual uint16_t localPort() const = 0;
 	/* TCP sender: connected now. UDP: always true. */
