@@ -69,7 +69,7 @@ tsan: deps
 		facewire-eval facewire-make-demo facewire_integration && \
 	rm -rf $(TSAN_BUILD)/tsan-reports && mkdir -p $(TSAN_BUILD)/tsan-reports && \
 	cd $(TSAN_BUILD) && \
-	TSAN_OPTIONS=suppressions=$(SAN_SUPP)/tsan.supp:second_deadlock_stack=1:log_path=$(abspath $(TSAN_BUILD))/tsan-reports/tsan \
+	FACEWIRE_TIMING_SLACK=4 TSAN_OPTIONS=suppressions=$(SAN_SUPP)/tsan.supp:second_deadlock_stack=1:log_path=$(abspath $(TSAN_BUILD))/tsan-reports/tsan \
 	ctest --output-on-failure -L integration -R '$(TSAN_TESTS)' -E '$(TSAN_EXCLUDE)'; rc=$$?; \
 	if ls tsan-reports/tsan.* >/dev/null 2>&1; then cat tsan-reports/tsan.*; \
 		echo "tsan: $$(ls tsan-reports | wc -l) process(es) reported (above; in $(TSAN_BUILD)/tsan-reports/)"; exit 1; fi; \

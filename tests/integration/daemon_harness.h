@@ -20,6 +20,7 @@
 #include <spawn.h>
 #include <sys/socket.h>
 #include <fcntl.h>
+#include <cstdlib>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -34,6 +35,19 @@ using nlohmann::json;
 inline const fs::path kBin = FACEWIRE_BIN_DIR;
 inline const fs::path kShared = FACEWIRE_SHARED_DIR;
 inline constexpr int kFrames = 60;
+
+/*
+ * How many times slower than a plain build the daemons may run: `make tsan`
+ * sets FACEWIRE_TIMING_SLACK (TSan makes them 5-15x slower), and the few
+ * allowances that depend on how quickly a daemon keeps up grow by it.
+ * Nothing that is a rule (a bound, a count that must be exact) does.
+ */
+inline int timingSlack()
+{
+	const char *v = std::getenv("FACEWIRE_TIMING_SLACK");
+	const int n = v ? std::atoi(v) : 1;
+	return n >= 1 && n <= 100 ? n : 1;
+}
 
 inline fs::path scratch()
 {

@@ -53,7 +53,7 @@ TEST(LiveSender, CameraClockGapsAndAnUnplugKeepOneSession)
 	/* ... every number of it was analysed, dropped (analysis too slow) or never captured (unplugged). */
 	EXPECT_GE(span, analysed + dropped + 30) << tx.dump();
 	/* A few more may never have been captured: the camera's ring moves on while a read comes late. */
-	EXPECT_LE(span, analysed + dropped + 30 + 10) << tx.dump();
+	EXPECT_LE(span, analysed + dropped + 30 + 10 * timingSlack()) << tx.dump();
 	/* And the receiver played every number of that span, the gap included, once each. */
 	const Y4m out = readY4m(y4m);
 	EXPECT_EQ(r["frames"]["rendered"].get<int>(), static_cast<int>(out.frames.size()));
