@@ -15,19 +15,42 @@ enum class ThresholdMode {
 	InterOcular /* Threshold as a fraction of the current keyframe's inter-ocular distance */
 };
 
+/* Which selector a sender runs (sender/keyframe_pipeline.h picks the class). */
+enum class SelectorKind {
+	Paper,       /* this header: Fig. 3, a keyframe where a criterion reverses */
+	Even,        /* even_selector.h: every lookahead-th frame */
+	ErrorBounded /* error_bounded_selector.h: interpolation kept within maxError */
+};
+
 struct SelectorConfig {
-	/* N, the number of predictive frames; the paper's 5 is ~150 ms at 33 fps. */
+	/*
+	 * N, the number of predictive frames; the paper's 5 is ~150 ms at 33 fps.
+	 * For every kind it is the longest gap between keyframes and the most
+	 * frames a decision waits for, so the receiver's playout delay follows it.
+	 */
 	int lookahead = 5;
 	/* Minimum |Distance1 - Distance2| of a direction change; the paper's 4 px. */
 	float threshold = 4.0f;
 	ThresholdMode mode = ThresholdMode::Pixels;
+	SelectorKind kind = SelectorKind::Paper;
+	/* ErrorBounded only: the bound, in pixels or as a fraction of the frame's inter-ocular distance. */
+	float maxError = 1.5f;
+	ThresholdMode errorUnit = ThresholdMode::Pixels;
+	/*
+	 * ErrorBounded only: the stream's quantisation step, since the receiver
+	 * interpolates rounded points. Must equal StreamSettings::quantStep
+	 * (sender::syncSelector sets it); 0 models an unquantised stream.
+	 */
+	float quantStep = 1.0f;
 };
 
 enum class KeyframeReason {
 	First,     /* the first frame of a stream (the "+1" of eq. 3) */
 	Reversal,  /* a criterion changed direction by at least the threshold */
 	Lookahead, /* no reversal within N predictive frames: the N-th one */
-	Flush      /* end of stream or of a face run: the last frame seen */
+	Flush,     /* end of stream or of a face run: the last frame seen */
+	Bound,     /* ErrorBounded: the furthest frame that keeps every point within the bound */
+	BoundMissed /* ErrorBounded: no frame in the window keeps the bound; the one with the least error */
 };
 
 struct KeyframeDecision {
