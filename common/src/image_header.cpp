@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* peekImageHeader: JPEG markers, PNG chunks and WebP RIFF chunks walked by their lengths, nothing decoded. */
+/* peekImageHeader: JPEG markers, PNG chunks, WebP RIFF chunks and AVIF boxes walked by their lengths, nothing decoded. */
 #include "facewire/common/image_header.h"
 
 #include <algorithm>
@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <optional>
 #include <string_view>
+#include <vector>
 
 /* No OpenCV here: the fuzz build compiles this file alone. */
 
@@ -314,6 +315,224 @@ Peek peekWebp(Bytes b)
 	return *frame;
 }
 
+/* ---- AVIF (ISO/IEC 14496-12 boxes, 23008-12 HEIF items, AV1 Image File Format) ---- */
+
+constexpr std::size_t kBoxHeader = 8;	   /* size(4), type(4) */
+constexpr std::size_t kLargeBoxHeader = 16; /* size = 1, type, then a 64-bit size */
+constexpr std::size_t kFullBoxHeader = 4;   /* version(1), flags(3) */
+constexpr std::size_t kIspePayload = 8;	   /* width(4), height(4), after the FullBox header */
+
+struct Box {
+	std::string_view type; /* points into the bytes */
+	Bytes payload;	       /* after the header, inside the parent */
+	std::size_t end = 0;   /* offset of the next box in the parent */
+};
+
+/*
+ * The box at `at` of `parent`. A box whose header or declared size runs past
+ * the parent is Truncated at the top level (the bytes were cut) and Malformed
+ * inside a box that fits (the size is a lie). Size 0 ("to the end") is only
+ * valid at the top level.
+ */
+Result<Box, ImageHeaderError> readBox(Bytes parent, std::size_t at, bool topLevel)
+{
+	const ImageHeaderError cut = topLevel ? ImageHeaderError::Truncated : ImageHeaderError::Malformed;
+	if (!has(parent, at, kBoxHeader))
+		return fail(cut);
+	uint64_t size = be32(parent, at);
+	std::size_t header = kBoxHeader;
+	if (size == 1) {
+		if (!has(parent, at, kLargeBoxHeader))
+			return fail(cut);
+		size = static_cast<uint64_t>(be32(parent, at + 8)) << 32 | be32(parent, at + 12);
+		header = kLargeBoxHeader;
+	} else if (size == 0) {
+		if (!topLevel)
+			return fail(ImageHeaderError::Malformed);
+		size = parent.size() - at;
+	}
+	if (size < header)
+		return fail(ImageHeaderError::Malformed);
+	if (size > parent.size() - at)
+		return fail(cut);
+	Box box;
+	box.type = std::string_view(reinterpret_cast<const char *>(parent.data() + at + 4), 4);
+	box.payload = parent.subspan(at + header, static_cast<std::size_t>(size) - header);
+	box.end = at + static_cast<std::size_t>(size);
+	return box;
+}
+
+/* The first child of `parent` of this type, or nothing; every child's size is checked on the way. */
+Result<std::optional<Bytes>, ImageHeaderError> findChild(Bytes parent, std::string_view type)
+{
+	for (std::size_t p = 0; p < parent.size();) {
+		auto box = readBox(parent, p, false);
+		if (!box)
+			return fail(box.error());
+		if (box->type == type)
+			return std::optional<Bytes>(box->payload);
+		p = box->end;
+	}
+	return std::optional<Bytes>();
+}
+
+/* A still AVIF says so in its file type: 'avif' as the major or a compatible brand ('avis' alone is a sequence). */
+bool hasAvifBrand(Bytes ftyp)
+{
+	/* major(4), minor version(4), then compatible brands of 4 bytes each. */
+	if (equalAt(ftyp, 0, "avif"))
+		return true;
+	for (std::size_t p = 8; has(ftyp, p, 4); p += 4)
+		if (equalAt(ftyp, p, "avif"))
+			return true;
+	return false;
+}
+
+/* pitm: the primary item's id (u16 in version 0, u32 in version 1). */
+Result<uint32_t, ImageHeaderError> primaryItem(Bytes pitm)
+{
+	if (!has(pitm, 0, kFullBoxHeader))
+		return fail(ImageHeaderError::Malformed);
+	const uint8_t version = pitm[0];
+	const std::size_t n = version == 0 ? 2 : 4;
+	if (version > 1 || pitm.size() != kFullBoxHeader + n)
+		return fail(ImageHeaderError::Malformed);
+	return n == 2 ? be16(pitm, kFullBoxHeader) : be32(pitm, kFullBoxHeader);
+}
+
+/*
+ * ipma: the 1-based ipco indices associated with `item`. Per entry: item id
+ * (u16, u32 from version 1), a count (u8), then per association 1 byte
+ * (flag bit 0 clear: essential bit + 7-bit index) or 2 (15-bit index).
+ * At most kMaxAssociations are kept: nothing beyond the bytes is allocated.
+ */
+constexpr std::size_t kMaxAssociations = 32;
+
+Result<std::vector<uint16_t>, ImageHeaderError> associations(Bytes ipma, uint32_t item)
+{
+	if (!has(ipma, 0, kFullBoxHeader + 4))
+		return fail(ImageHeaderError::Malformed);
+	const uint8_t version = ipma[0];
+	const bool wide = ipma[3] & 1;
+	if (version > 1)
+		return fail(ImageHeaderError::Malformed);
+	const uint32_t entries = be32(ipma, kFullBoxHeader);
+	const std::size_t idSize = version == 0 ? 2 : 4, indexSize = wide ? 2 : 1;
+	std::size_t p = kFullBoxHeader + 4;
+	std::optional<std::vector<uint16_t>> found;
+	for (uint32_t e = 0; e < entries; ++e) {
+		if (!has(ipma, p, idSize + 1))
+			return fail(ImageHeaderError::Malformed);
+		const uint32_t id = idSize == 2 ? be16(ipma, p) : be32(ipma, p);
+		const std::size_t count = ipma[p + idSize];
+		p += idSize + 1;
+		if (!has(ipma, p, count * indexSize))
+			return fail(ImageHeaderError::Malformed);
+		if (id == item) {
+			if (found || count > kMaxAssociations)
+				return fail(ImageHeaderError::Malformed); /* one entry per item */
+			found.emplace();
+			for (std::size_t i = 0; i < count; ++i) {
+				const uint16_t index = static_cast<uint16_t>(
+					wide ? be16(ipma, p + 2 * i) & 0x7FFF : ipma[p + i] & 0x7F);
+				if (index != 0) /* 0: "no property" */
+					found->push_back(index);
+			}
+		}
+		p += count * indexSize;
+	}
+	if (p != ipma.size() || !found)
+		return fail(ImageHeaderError::Malformed);
+	return std::move(*found);
+}
+
+Peek peekAvif(Bytes b)
+{
+	/* Top level: ftyp first, then boxes (meta, mdat, free, ...) by their sizes, to the end of the first mdat after meta. */
+	auto ftyp = readBox(b, 0, true);
+	if (!ftyp)
+		return fail(ftyp.error());
+	if (ftyp->payload.size() < 8 || (ftyp->payload.size() - 8) % 4 != 0)
+		return fail(ImageHeaderError::Malformed);
+	if (!hasAvifBrand(ftyp->payload))
+		return fail(ImageHeaderError::UnknownFormat); /* another ISOBMFF file: MP4, HEIC, ... */
+	std::optional<Bytes> meta;
+	std::size_t p = ftyp->end;
+	for (;;) {
+		auto box = readBox(b, p, true);
+		if (!box)
+			return fail(box.error());
+		p = box->end;
+		if (box->type == "meta") {
+			if (meta)
+				return fail(ImageHeaderError::Malformed);
+			meta = box->payload;
+		} else if (box->type == "mdat" && meta) {
+			break; /* the image data; anything after is ignored, as after JPEG's EOI */
+		} else if (box->type == "ftyp") {
+			return fail(ImageHeaderError::Malformed);
+		}
+	}
+
+	/* meta is a FullBox: version 0, then its children. */
+	if (meta->size() < kFullBoxHeader || (*meta)[0] != 0)
+		return fail(ImageHeaderError::Malformed);
+	const Bytes children = meta->subspan(kFullBoxHeader);
+	auto pitm = findChild(children, "pitm");
+	auto iprp = findChild(children, "iprp");
+	if (!pitm || !iprp)
+		return fail(!pitm ? pitm.error() : iprp.error());
+	if (!*pitm || !*iprp)
+		return fail(ImageHeaderError::Malformed);
+	auto item = primaryItem(**pitm);
+	if (!item)
+		return fail(item.error());
+	auto ipco = findChild(**iprp, "ipco");
+	auto ipma = findChild(**iprp, "ipma");
+	if (!ipco || !ipma)
+		return fail(!ipco ? ipco.error() : ipma.error());
+	if (!*ipco || !*ipma)
+		return fail(ImageHeaderError::Malformed);
+	auto props = associations(**ipma, *item);
+	if (!props)
+		return fail(props.error());
+
+	/*
+	 * Walk every property: the primary item's ispe is its size. An ispe of
+	 * any other item (a tile, alpha, a thumbnail) larger than that is
+	 * refused: a picture that hides a bigger one is a bomb, not a texture.
+	 */
+	std::optional<ImageHeader> primary;
+	uint32_t maxWidth = 0, maxHeight = 0;
+	uint16_t index = 0;
+	for (std::size_t q = 0; q < (*ipco)->size();) {
+		auto prop = readBox(**ipco, q, false);
+		if (!prop)
+			return fail(prop.error());
+		q = prop->end;
+		++index;
+		if (prop->type != "ispe")
+			continue;
+		if (prop->payload.size() != kFullBoxHeader + kIspePayload || prop->payload[0] != 0)
+			return fail(ImageHeaderError::Malformed);
+		const uint32_t w = be32(prop->payload, kFullBoxHeader), h = be32(prop->payload, kFullBoxHeader + 4);
+		maxWidth = std::max(maxWidth, w);
+		maxHeight = std::max(maxHeight, h);
+		if (std::find(props->begin(), props->end(), index) != props->end()) {
+			if (primary)
+				return fail(ImageHeaderError::Malformed); /* one size per item */
+			primary = ImageHeader{ ImageCodec::Avif, w, h };
+		}
+	}
+	if (!primary)
+		return fail(ImageHeaderError::Malformed); /* MIAF requires an ispe on every image item */
+	if (primary->width == 0 || primary->height == 0)
+		return fail(ImageHeaderError::ZeroSize);
+	if (maxWidth > primary->width || maxHeight > primary->height)
+		return fail(ImageHeaderError::Malformed);
+	return *primary;
+}
+
 /* A strict prefix of a signature could still become that format: Truncated, not UnknownFormat. */
 bool couldBecome(Bytes b)
 {
@@ -323,16 +542,22 @@ bool couldBecome(Bytes b)
 	constexpr std::array<uint8_t, 2> jpeg = { 0xFF, kJpegSoi };
 	if (prefixOf(jpeg) || prefixOf(kPngSignature))
 		return true;
-	/* "RIFF" ???? "WEBP", the size bytes being anything. */
 	if (b.size() >= kRiffHeader)
 		return false;
+	/* "RIFF" ???? "WEBP", the size bytes being anything. */
+	bool riff = true;
 	for (std::size_t i = 0; i < b.size(); ++i) {
 		if (i < 4 && b[i] != static_cast<uint8_t>("RIFF"[i]))
-			return false;
+			riff = false;
 		if (i >= 8 && b[i] != static_cast<uint8_t>("WEBP"[i - 8]))
-			return false;
+			riff = false;
 	}
-	return true;
+	/* An ftyp box: a size below 2^24 (first byte 0), "ftyp", then its major brand. */
+	bool ftyp = b.empty() || b[0] == 0;
+	for (std::size_t i = 4; i < b.size() && i < 8; ++i)
+		if (b[i] != static_cast<uint8_t>("ftyp"[i - 4]))
+			ftyp = false;
+	return riff || ftyp;
 }
 
 } /* namespace */
@@ -345,6 +570,8 @@ Peek peekImageHeader(std::span<const uint8_t> bytes)
 		return peekPng(bytes);
 	if (equalAt(bytes, 0, "RIFF") && equalAt(bytes, 8, "WEBP"))
 		return peekWebp(bytes);
+	if (equalAt(bytes, 4, "ftyp"))
+		return peekAvif(bytes);
 	return fail(couldBecome(bytes) ? ImageHeaderError::Truncated : ImageHeaderError::UnknownFormat);
 }
 
@@ -354,7 +581,7 @@ const char *toString(ImageHeaderError error)
 	case ImageHeaderError::Truncated:
 		return "truncated";
 	case ImageHeaderError::UnknownFormat:
-		return "unknown format (not JPEG, PNG or WebP)";
+		return "unknown format (not JPEG, PNG, WebP or AVIF)";
 	case ImageHeaderError::Malformed:
 		return "malformed";
 	case ImageHeaderError::ZeroSize:
@@ -372,6 +599,8 @@ const char *toString(ImageCodec codec)
 		return "PNG";
 	case ImageCodec::WebP:
 		return "WebP";
+	case ImageCodec::Avif:
+		return "AVIF";
 	}
 	return "unknown codec";
 }

@@ -11,6 +11,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "facewire/common/image_codec.h"
 #include "facewire/common/image_header.h"
 
 using namespace facewire::common;
@@ -58,6 +59,8 @@ ImageHeaderError err(const Bytes &b)
 	EXPECT_FALSE(r.ok()) << "accepted " << (r.ok() ? r->width : 0) << "x" << (r.ok() ? r->height : 0);
 	return r.ok() ? ImageHeaderError{} : r.error();
 }
+
+Bytes avif(cv::Size size, int quality = 50);
 
 /* Offset of the first SOF0 marker, walking the segments the way a decoder does (not a byte search). */
 std::size_t sof0Offset(const Bytes &jpeg)
@@ -260,6 +263,7 @@ TEST(ImageHeader, RandomAndMutatedBytesNeverCrash)
 		encode(".png", picture({ 24, 16 })),
 		encode(".webp", picture({ 24, 16 }), { cv::IMWRITE_WEBP_QUALITY, 80 }),
 		encode(".webp", picture({ 24, 16 }, 4), { cv::IMWRITE_WEBP_QUALITY, 80 }),
+		avif({ 24, 16 }),
 	};
 	int accepted = 0;
 	for (int i = 0; i < 20000; ++i) {
@@ -287,4 +291,177 @@ TEST(ImageHeader, RandomAndMutatedBytesNeverCrash)
 	}
 	/* Mutations away from the header leave most images whole: the walk must not refuse everything either. */
 	EXPECT_GT(accepted, 100);
+}
+
+/* ---- AVIF: files from libavif itself (encodeImage), then patched ---- */
+
+namespace {
+
+Bytes avif(cv::Size size, int quality)
+{
+	ImageEncodeOptions o;
+	o.codec = ImageCodec::Avif;
+	o.quality = quality;
+	o.avifSpeed = 10;
+	auto r = encodeImage(picture(size), o);
+	EXPECT_TRUE(r.ok()) << (r.ok() ? "" : toString(r.error()));
+	return r.ok() ? *r : Bytes{};
+}
+
+/* Offset of a box's type (4 bytes after its start) found by a byte search: fine for files we just made. */
+std::size_t boxAt(const Bytes &b, const char *type)
+{
+	const std::string t(type);
+	for (std::size_t i = 4; i + 4 <= b.size(); ++i)
+		if (std::equal(t.begin(), t.end(), b.begin() + static_cast<std::ptrdiff_t>(i)))
+			return i - 4;
+	ADD_FAILURE() << "no " << type << " box";
+	return 0;
+}
+
+uint32_t getBe32(const Bytes &b, std::size_t at)
+{
+	return static_cast<uint32_t>(b[at]) << 24 | static_cast<uint32_t>(b[at + 1]) << 16 |
+	       static_cast<uint32_t>(b[at + 2]) << 8 | b[at + 3];
+}
+
+} /* namespace */
+
+TEST(ImageHeader, AvifGivesItsSize)
+{
+	for (const cv::Size size : { cv::Size(1, 1), cv::Size(17, 9), cv::Size(64, 48), cv::Size(333, 200) }) {
+		SCOPED_TRACE(testing::Message() << size.width << "x" << size.height);
+		EXPECT_EQ(ok(avif(size)), (ImageHeader{ ImageCodec::Avif, static_cast<uint32_t>(size.width),
+							static_cast<uint32_t>(size.height) }));
+	}
+	EXPECT_STREQ(toString(ImageCodec::Avif), "AVIF");
+}
+
+TEST(ImageHeader, AvifLayoutIsTheOneWeMeantToCover)
+{
+	/* Guards the tests below: ftyp, meta (pitm, iprp: ipco with ispe, ipma), then mdat, in that order. */
+	const Bytes b = avif({ 32, 24 });
+	EXPECT_EQ(boxAt(b, "ftyp"), 0u);
+	EXPECT_LT(boxAt(b, "meta"), boxAt(b, "pitm"));
+	EXPECT_LT(boxAt(b, "ipco"), boxAt(b, "ispe"));
+	EXPECT_LT(boxAt(b, "ispe"), boxAt(b, "ipma"));
+	EXPECT_LT(boxAt(b, "ipma"), boxAt(b, "mdat"));
+	const std::size_t mdat = boxAt(b, "mdat");
+	EXPECT_EQ(mdat + getBe32(b, mdat), b.size()) << "mdat is the last box";
+}
+
+TEST(ImageHeader, AvifEveryPrefixRefused)
+{
+	const Bytes b = avif({ 48, 36 });
+	expectEveryPrefixRefused(b, "avif");
+	for (std::size_t n = 0; n < 40; ++n)
+		EXPECT_EQ(err(Bytes(b.begin(), b.begin() + static_cast<std::ptrdiff_t>(n))), ImageHeaderError::Truncated) << n;
+	/* After mdat, bytes are ignored. */
+	Bytes longer = b;
+	longer.insert(longer.end(), { 0xFF, 0x00, 0x12 });
+	EXPECT_EQ(ok(longer), ok(b));
+}
+
+TEST(ImageHeader, AvifBombReportsItsDeclaredSize)
+{
+	Bytes b = avif({ 32, 24 });
+	const std::size_t ispe = boxAt(b, "ispe");
+	/* Box header(8), version and flags(4), width(4), height(4). */
+	putBe32(b, ispe + 12, 60000);
+	putBe32(b, ispe + 16, 60000);
+	EXPECT_EQ(ok(b), (ImageHeader{ ImageCodec::Avif, 60000, 60000 }));
+	EXPECT_EQ(ok(b).pixels(), 3600000000ull);
+	putBe32(b, ispe + 16, 0);
+	EXPECT_EQ(err(b), ImageHeaderError::ZeroSize);
+}
+
+TEST(ImageHeader, AvifLyingLengthsAndFields)
+{
+	const Bytes good = avif({ 32, 24 });
+	const std::size_t meta = boxAt(good, "meta"), ispe = boxAt(good, "ispe"), ipma = boxAt(good, "ipma"),
+			  pitm = boxAt(good, "pitm"), mdat = boxAt(good, "mdat");
+
+	Bytes notAvif = good; /* an MP4 or HEIC: another brand everywhere */
+	for (std::size_t i = 8; i < getBe32(good, 0); i += 4)
+		std::copy_n("heic", 4, notAvif.begin() + static_cast<std::ptrdiff_t>(i));
+	EXPECT_EQ(err(notAvif), ImageHeaderError::UnknownFormat);
+
+	Bytes metaPastEnd = good; /* the top-level meta claims more than the file: a cut */
+	putBe32(metaPastEnd, meta, static_cast<uint32_t>(good.size()));
+	EXPECT_EQ(err(metaPastEnd), ImageHeaderError::Truncated);
+
+	Bytes mdatPastEnd = good;
+	putBe32(mdatPastEnd, mdat, getBe32(good, mdat) + 1);
+	EXPECT_EQ(err(mdatPastEnd), ImageHeaderError::Truncated);
+
+	Bytes ispePastParent = good; /* inside a meta that fits, a child running out of it is a lie */
+	putBe32(ispePastParent, ispe, 0x7FFFFFFF);
+	EXPECT_EQ(err(ispePastParent), ImageHeaderError::Malformed);
+
+	Bytes boxTooSmall = good;
+	putBe32(boxTooSmall, ispe, 7);
+	EXPECT_EQ(err(boxTooSmall), ImageHeaderError::Malformed);
+
+	Bytes hugeLargeSize = good; /* size 1: a 64-bit size follows, here far beyond the bytes */
+	putBe32(hugeLargeSize, mdat, 1);
+	EXPECT_EQ(err(hugeLargeSize), ImageHeaderError::Truncated);
+
+	Bytes zeroInside = good; /* "to the end" is for the top level only */
+	putBe32(zeroInside, ispe, 0);
+	EXPECT_EQ(err(zeroInside), ImageHeaderError::Malformed);
+
+	Bytes noPrimary = good; /* pitm names item 7, which ipma does not list */
+	putBe16(noPrimary, pitm + 12, 7);
+	EXPECT_EQ(err(noPrimary), ImageHeaderError::Malformed);
+
+	Bytes manyEntries = good; /* ipma's entry count beyond its bytes */
+	putBe32(manyEntries, ipma + 12, 1000000);
+	EXPECT_EQ(err(manyEntries), ImageHeaderError::Malformed);
+
+	Bytes noIspe = good; /* the primary item's ispe renamed: no size at all */
+	std::copy_n("free", 4, noIspe.begin() + static_cast<std::ptrdiff_t>(ispe + 4));
+	EXPECT_EQ(err(noIspe), ImageHeaderError::Malformed);
+
+	Bytes ispeVersion = good;
+	ispeVersion[ispe + 8] = 1;
+	EXPECT_EQ(err(ispeVersion), ImageHeaderError::Malformed);
+
+	Bytes noMdat = good; /* meta, then nothing that holds the picture */
+	std::copy_n("free", 4, noMdat.begin() + static_cast<std::ptrdiff_t>(mdat + 4));
+	EXPECT_EQ(err(noMdat), ImageHeaderError::Truncated);
+}
+
+TEST(ImageHeader, AvifHiddenLargerPictureRefused)
+{
+	/*
+	 * A second ispe (as a tile, alpha or thumbnail would have) larger than
+	 * the primary item's: a decoder might size by it. Made by appending a
+	 * new ispe to ipco, moving the primary item's association to it, and
+	 * then growing the old one, which no item of ours points to any more.
+	 */
+	Bytes b = avif({ 32, 24 });
+	const std::size_t ipco = boxAt(b, "ipco");
+	uint8_t children = 0;
+	for (std::size_t p = ipco + 8; p < ipco + getBe32(b, ipco); p += getBe32(b, p))
+		++children;
+	const Bytes ours = { 0, 0, 0, 20, 'i', 's', 'p', 'e', 0, 0, 0, 0, 0, 0, 0, 32, 0, 0, 0, 24 };
+	b.insert(b.begin() + static_cast<std::ptrdiff_t>(ipco + getBe32(b, ipco)), ours.begin(), ours.end());
+	for (const char *box : { "ipco", "iprp", "meta" }) {
+		const std::size_t at = boxAt(b, box);
+		putBe32(b, at, getBe32(b, at) + static_cast<uint32_t>(ours.size()));
+	}
+	const std::size_t ipma = boxAt(b, "ipma");
+	/* ipma: header(8), version/flags(4), entry count(4), item id(2), count(1), then 1-byte associations. */
+	ASSERT_EQ(b[ipma + 19] & 0x7F, 1) << "the first association is the ispe";
+	b[ipma + 19] = static_cast<uint8_t>(children + 1); /* 1-based: ours is the last child */
+	/* (iloc's data offsets now point 20 bytes early: the peek does not read them, a decoder would refuse.) */
+	EXPECT_EQ(ok(b), (ImageHeader{ ImageCodec::Avif, 32, 24 }));
+	const std::size_t old = boxAt(b, "ispe");
+	putBe32(b, old + 12, 64);
+	EXPECT_EQ(err(b), ImageHeaderError::Malformed) << "wider";
+	putBe32(b, old + 12, 32);
+	putBe32(b, old + 16, 48);
+	EXPECT_EQ(err(b), ImageHeaderError::Malformed) << "taller";
+	putBe32(b, old + 16, 12);
+	EXPECT_EQ(ok(b), (ImageHeader{ ImageCodec::Avif, 32, 24 })) << "smaller, as a tile";
 }

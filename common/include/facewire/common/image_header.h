@@ -9,12 +9,13 @@
 
 namespace facewire::common {
 
-enum class ImageCodec : uint8_t { Jpeg = 1, Png, WebP };
+/* The values are the wire's textureCodec (docs/protocol.md section 3). */
+enum class ImageCodec : uint8_t { Jpeg = 1, Png, WebP, Avif };
 
 /* One class per kind of bad input; none of them may be handed to a decoder. */
 enum class ImageHeaderError : uint8_t {
 	Truncated = 1,	/* the bytes end before the header, or before the container's declared end */
-	UnknownFormat,	/* no JPEG, PNG or WebP signature */
+	UnknownFormat,	/* no JPEG, PNG, WebP or AVIF signature */
 	Malformed,	/* a signature, but a length, marker, chunk or field that breaks the format */
 	ZeroSize,	/* the header declares a width or height of 0 (e.g. JPEG's DNL form) */
 };
@@ -42,13 +43,19 @@ struct ImageHeader {
  *   PNG   the IHDR chunk, which must come first after the signature;
  *   WebP  RIFF/WEBP with a first chunk "VP8 " (lossy keyframe header),
  *         "VP8L" (lossless) or "VP8X" (the canvas; a still image's VP8/VP8L
- *         frame must match it, since decoders size by the frame).
+ *         frame must match it, since decoders size by the frame);
+ *   AVIF  an ISOBMFF file whose ftyp names the brand 'avif' (a still
+ *         image): the ispe property the meta box's ipma associates with
+ *         the primary item (pitm). An ispe of any other item larger than
+ *         it (tile, alpha, thumbnail) is Malformed: a bigger hidden picture.
  * Then the rest of the container is walked by its lengths (never decoded)
  * to its end, so a cut-off image is Truncated rather than a size:
  *   JPEG  segments and entropy-coded scans to EOI (at least one SOS);
  *   PNG   chunks to IEND (at least one IDAT);
- *   WebP  the RIFF size must fit in the bytes, its chunks inside it.
- * Bytes after the container's end (after EOI, IEND or the RIFF size) are
+ *   WebP  the RIFF size must fit in the bytes, its chunks inside it;
+ *   AVIF  top-level boxes by their sizes to the end of the first mdat after
+ *         meta; every box inside meta within its parent.
+ * Bytes after the container's end (after EOI, IEND, the RIFF size or mdat) are
  * ignored, as decoders do.
  */
 Result<ImageHeader, ImageHeaderError> peekImageHeader(std::span<const uint8_t> bytes);
