@@ -7,5 +7,7 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBAVIF REQUIRED IMPORTED_TARGET GLOBAL libavif)
 pkg_check_modules(LIBWEBP REQUIRED IMPORTED_TARGET GLOBAL libwebp)
-facewire_add_library(facewire_common opencv_core opencv_imgproc opencv_imgcodecs spdlog::spdlog)
+# opencv_quality (libopencv-contrib-dev): BRISQUE in quality_measures.cpp.
+find_package(OpenCV 4 REQUIRED COMPONENTS quality)
+facewire_add_library(facewire_common opencv_core opencv_imgproc opencv_imgcodecs opencv_quality spdlog::spdlog)
 target_link_libraries(facewire_common PRIVATE PkgConfig::LIBAVIF PkgConfig::LIBWEBP)
