@@ -34,7 +34,7 @@ bool sessionValid(const SessionParams &s)
 	if (static_cast<uint8_t>(s.thresholdMode) > static_cast<uint8_t>(ThresholdMode::RelativeIod))
 		return false;
 	const uint8_t codec = static_cast<uint8_t>(s.textureCodec);
-	if (codec < static_cast<uint8_t>(TextureCodec::Jpeg) || codec > static_cast<uint8_t>(TextureCodec::Webp))
+	if (codec < static_cast<uint8_t>(TextureCodec::Jpeg) || codec > static_cast<uint8_t>(kLastTextureCodec))
 		return false;
 	if (s.textureSize == 0 || s.fragmentSize == 0 || s.fragmentSize > kMaxFragmentPayload)
 		return false;

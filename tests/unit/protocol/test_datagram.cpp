@@ -35,6 +35,13 @@ SessionParams goldenSession()
 	return s;
 }
 
+SessionParams goldenSessionAvif()
+{
+	SessionParams s = goldenSession();
+	s.textureCodec = TextureCodec::Avif;
+	return s;
+}
+
 /* Two points, two records: frame 10 predicted from frame 7, which is intra. */
 KeyframeMessage goldenKeyframe()
 {
@@ -72,6 +79,20 @@ const std::vector<uint8_t> kGoldenSession = {
 	0x00, 0x00, 0x00, 0x00,						/* base frame */
 	0x82, 0xb1, 0x36, 0xcc,						/* CRC-32C */
 };
+/* The same SESSION with texture codec 4 (AVIF); CRC from the same independent bitwise CRC-32C. */
+const std::vector<uint8_t> kGoldenSessionAvif = {
+	0xfc, 0x11, 0x00, 0x01, 0x02, 0x03, 0x04, 0x00, 0x00, 0x00, 0x05,	/* header */
+	0x02, 0x00, 0x01, 0xe0,						/* 512 x 480 */
+	0x00, 0x00, 0x00, 0x1e, 0x00, 0x00, 0x00, 0x01,			/* 30/1 fps */
+	0x01, 0x46, 0x02, 0x00,						/* scheme 1, 70 points, step 512 */
+	0x05, 0x01, 0x04, 0x00,						/* N 5, relative, AVIF, reserved */
+	0x00, 0x00, 0x07, 0x99,						/* threshold */
+	0x00, 0x00, 0x27, 0x10,						/* 10000 bytes */
+	0x04, 0x9b, 0x00, 0x09,						/* 1179 per fragment, 9 of them */
+	0xca, 0xfe, 0xf0, 0x0d,						/* texture CRC */
+	0x00, 0x00, 0x00, 0x00,						/* base frame */
+	0xab, 0x1f, 0x14, 0x59,						/* CRC-32C */
+};
 const std::vector<uint8_t> kGoldenFragment = {
 	0xfc, 0x12, 0x00, 0x01, 0x02, 0x03, 0x04, 0x00, 0x00, 0x00, 0x05,
 	0x00, 0x01, 0x00, 0x03, 0x00, 0x04,	/* fragment 1 of 3, 4 bytes */
@@ -100,6 +121,7 @@ std::vector<Golden> goldens()
 {
 	return {
 		{ "session", goldenSession(), &kGoldenSession },
+		{ "session avif", goldenSessionAvif(), &kGoldenSessionAvif },
 		{ "fragment", TextureFragment{ 1, 3, { 0xde, 0xad, 0xbe, 0xef } }, &kGoldenFragment },
 		{ "keyframe", goldenKeyframe(), &kGoldenKeyframe },
 		{ "bye", Bye{ 100, ByeReason::SourceEnded }, &kGoldenBye },
@@ -138,6 +160,8 @@ TEST(Datagram, GoldenBytes)
 	}
 	/* The sizes drawn in docs/protocol.md. */
 	EXPECT_EQ(kGoldenSession.size(), kOverhead + kSessionBodySize);
+	EXPECT_EQ(kGoldenSessionAvif.size(), kOverhead + kSessionBodySize);
+	EXPECT_EQ(static_cast<uint8_t>(TextureCodec::Avif), 4) << "docs/protocol.md section 3";
 	EXPECT_EQ(kGoldenFragment.size(), kOverhead + kFragmentHeaderSize + 4);
 	EXPECT_EQ(kGoldenBye.size(), kOverhead + kByeBodySize);
 	EXPECT_EQ(kGoldenKeyframe.size(), kOverhead + kKeyframeBodyFixedSize + 13);
@@ -259,7 +283,7 @@ TEST(Datagram, SessionBadValues)
 		{ 11 + 13, 68 },		/* scheme 1 with 68 points */
 		{ 11 + 16, 0 },			/* lookahead 0 */
 		{ 11 + 17, 2 },			/* threshold mode */
-		{ 11 + 18, 0 }, { 11 + 18, 4 },	/* codec */
+		{ 11 + 18, 0 }, { 11 + 18, 5 },	/* codec */
 		{ 11 + 19, 1 },			/* reserved */
 		{ 11 + 31, 8 },			/* fragment count does not add up */
 		{ 11 + 28, 0x05 },		/* fragment size 1435 > 1179 */

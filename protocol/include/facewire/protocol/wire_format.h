@@ -43,11 +43,14 @@ enum class ThresholdMode : uint8_t {
 	RelativeIod = 1,	/* fraction of the inter-ocular distance */
 };
 
+/* SESSION's texture codec; the same numbers as common::ImageCodec (the file format peekImageHeader finds). */
 enum class TextureCodec : uint8_t {
 	Jpeg = 1,
 	Png = 2,
 	Webp = 3,
+	Avif = 4,	/* added within v1 (docs/protocol.md section 3) */
 };
+inline constexpr TextureCodec kLastTextureCodec = TextureCodec::Avif;
 
 /* Units of the fixed-point SESSION fields. */
 inline constexpr uint32_t kQuantStepUnitsPerPixel = 1024;
