@@ -41,9 +41,11 @@ file(GLOB tool_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/t
 if(tool_test_sources)
   add_executable(facewire_unit_tools ${tool_test_sources}
     ${CMAKE_SOURCE_DIR}/tools/eval/codec_compare.cpp
-    ${CMAKE_SOURCE_DIR}/tools/eval/wire_link.cpp)
+    ${CMAKE_SOURCE_DIR}/tools/eval/wire_link.cpp
+    ${CMAKE_SOURCE_DIR}/tools/eval/eval_run.cpp
+    ${CMAKE_SOURCE_DIR}/tools/eval/rate_sweep.cpp)
   target_include_directories(facewire_unit_tools PRIVATE ${CMAKE_SOURCE_DIR}/tools/eval)
-  target_link_libraries(facewire_unit_tools PRIVATE facewire_sender facewire_common facewire_protocol
+  target_link_libraries(facewire_unit_tools PRIVATE facewire_sender facewire_receiver facewire_common facewire_protocol
     GTest::gtest GTest::gmock GTest::gtest_main)
   target_compile_definitions(facewire_unit_tools PRIVATE
     FACEWIRE_SHARED_DIR="${FACEWIRE_SHARED_DIR}" FACEWIRE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

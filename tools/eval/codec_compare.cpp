@@ -117,7 +117,7 @@ std::string bitstreamFormat(const std::string &encoder)
 
 std::vector<std::string> encodeArguments(const CodecVariant &variant, int width, int height,
 					 double fps, double targetKbps, int sentCount,
-					 const std::string &outPath)
+					 const std::string &outPath, int pass, const std::string &passLog)
 {
 	const int w = scaledDimension(width, variant.divisorSize);
 	const int h = scaledDimension(height, variant.divisorSize);
@@ -148,6 +148,15 @@ std::vector<std::string> encodeArguments(const CodecVariant &variant, int width,
 		/* Low-delay prediction, CBR: the real-time configuration. */
 		a.insert(a.end(), { "-c:v", "libsvtav1", "-preset", "10", "-b:v", rate,
 				    "-g", gop, "-svtav1-params", "pred-struct=1:rc=2" });
+	} else if (variant.encoder == "libaom-av1" && variant.passes == 2) {
+		/* Good-quality two-pass VBR: what an offline encoder reaches, the ceiling. */
+		a.insert(a.end(), { "-c:v", "libaom-av1", "-usage", "good", "-cpu-used", "6",
+				    "-b:v", rate, "-g", gop, "-pass", std::to_string(pass == 1 ? 1 : 2),
+				    "-passlogfile", passLog });
+		if (pass == 1) {
+			a.insert(a.end(), { "-f", "null", "/dev/null" });
+			return a;
+		}
 	} else if (variant.encoder == "libaom-av1") {
 		a.insert(a.end(), { "-c:v", "libaom-av1", "-usage", "realtime", "-cpu-used", "8",
 				    "-b:v", rate, "-maxrate", rate, "-minrate", rate,
@@ -348,51 +357,15 @@ std::string describe(int ret, const std::string &what, const std::string &log)
 	return msg;
 }
 
-CodecResult runVariant(const std::vector<cv::Mat> &frames, double fps, double targetKbps,
-		       const std::vector<cv::Rect> &faceBoxes, const CodecVariant &variant,
-		       const std::filesystem::path &dir)
+/* Pipes the sent frames into one ffmpeg run; 0 or the error. */
+std::string encodeOnce(const std::vector<cv::Mat> &frames, const std::vector<int> &sent,
+		       const std::vector<std::string> &args, const std::string &log)
 {
 	const int width = frames[0].cols, height = frames[0].rows;
-	const int frameCount = static_cast<int>(frames.size());
-	const int d = std::max(1, variant.divisorFps);
-
-	CodecResult r;
-	r.encoder = variant.encoder;
-	r.width = codec::scaledDimension(width, variant.divisorSize);
-	r.height = codec::scaledDimension(height, variant.divisorSize);
-	r.fps = fps / d;
-	r.targetKbps = targetKbps;
-	r.actualKbps = 0.0;
-	r.mean = codec::MetricsMean().mean();
-	r.ok = false;
-
-	const std::string format = codec::bitstreamFormat(variant.encoder);
-	if (format.empty()) {
-		r.error = "unknown encoder " + variant.encoder;
-		return r;
-	}
-	const auto &encoders = availableEncoders();
-	if (std::find(encoders.begin(), encoders.end(), variant.encoder) == encoders.end()) {
-		r.error = "encoder " + variant.encoder + " not available in this ffmpeg";
-		return r;
-	}
-
-	const std::string stem = variant.encoder + "_s" + std::to_string(variant.divisorSize) +
-				 "_f" + std::to_string(d);
-	const std::string stream = (dir / (stem + "." + format)).string();
-	const std::string encLog = (dir / (stem + ".enc.log")).string();
-	const std::string decLog = (dir / (stem + ".dec.log")).string();
-
-	/* Encode: pipe the sent frames in. */
-	const std::vector<int> sent = codec::sentFrames(frameCount, d);
 	Child enc;
-	int ret = spawn(codec::encodeArguments(variant, width, height, fps, targetKbps,
-					       static_cast<int>(sent.size()), stream),
-			true, false, encLog, enc);
-	if (ret < 0) {
-		r.error = describe(ret, "cannot start ffmpeg", encLog);
-		return r;
-	}
+	int ret = spawn(args, true, false, log, enc);
+	if (ret < 0)
+		return describe(ret, "cannot start ffmpeg", log);
 	int writeRet = 0;
 	for (int i : sent) {
 		const cv::Mat &f = frames[i];
@@ -407,62 +380,156 @@ CodecResult runVariant(const std::vector<cv::Mat> &frames, double fps, double ta
 	}
 	close(enc.stdinFd);
 	ret = waitChild(enc);
-	if (ret != 0 || writeRet < 0) {
-		r.error = describe(ret != 0 ? ret : writeRet, "encoder failed", encLog);
+	if (ret != 0 || writeRet < 0)
+		return describe(ret != 0 ? ret : writeRet, "encoder failed", log);
+	return {};
+}
+
+CodecResult runVariant(const std::vector<cv::Mat> &frames, double fps, double targetKbps,
+		       const std::vector<cv::Rect> &faceBoxes, const CodecVariant &variant,
+		       const std::filesystem::path &dir)
+{
+	const int frameCount = static_cast<int>(frames.size());
+	const EncodedStream s = encodeVariant(frames, fps, targetKbps, variant, dir.string());
+
+	CodecResult r;
+	r.encoder = variant.encoder;
+	r.width = s.width;
+	r.height = s.height;
+	r.fps = s.fps;
+	r.targetKbps = targetKbps;
+	r.actualKbps = s.actualKbps;
+	r.mean = codec::MetricsMean().mean();
+	r.ok = false;
+	if (!s.ok) {
+		r.error = s.error;
 		return r;
 	}
 
-	std::error_code ec;
-	const std::uintmax_t bytes = std::filesystem::file_size(stream, ec);
-	if (ec) {
-		r.error = "no bit stream at " + stream + ": " + ec.message();
-		return r;
-	}
-	r.actualKbps = codec::kbps(bytes, frameCount / fps);
-
-	/* Decode and score as frames arrive: nothing but one frame is kept. */
-	Child dec;
-	ret = spawn(codec::decodeArguments(variant.encoder, stream), false, true, decLog, dec);
-	if (ret < 0) {
-		r.error = describe(ret, "cannot start ffmpeg decoder", decLog);
-		return r;
-	}
-
+	/* Score as frames arrive: nothing but one frame is kept. */
 	codec::MetricsMean mean;
-	cv::Mat small(r.height, r.width, CV_8UC3), full;
-	int decoded = 0, next = 0;
-	int readRet;
-	while (next < frameCount &&
-	       (readRet = readAll(dec.stdoutFd, small.data, small.total() * 3)) == 1) {
-		if (small.size() == frames[0].size())
-			full = small;
-		else
-			cv::resize(small, full, frames[0].size(), 0, 0, cv::INTER_CUBIC);
-		/* Decoded frame k is shown for source frames k*d .. k*d + d - 1. */
-		const int end = std::min(frameCount, (decoded + 1) * d);
-		for (; next < end; ++next)
-			mean.add(common::compareFrames(frames[next], full, faceBoxes[next]));
-		++decoded;
-	}
-	close(dec.stdoutFd);
-	ret = waitChild(dec);
-	if (decoded == 0) {
-		r.error = describe(ret, "decoder produced no frame", decLog);
+	int decoded = 0;
+	const std::string err = decodeShown(s, frameCount, frames[0].size(), [&](int i, const cv::Mat &shown) {
+		mean.add(common::compareFrames(frames[i], shown, faceBoxes[i]));
+	}, &decoded);
+	if (!err.empty()) {
+		r.error = err;
 		return r;
 	}
-	/* Past the last decoded frame, the last one stays on screen. */
-	for (; next < frameCount; ++next)
-		mean.add(common::compareFrames(frames[next], full, faceBoxes[next]));
-
-	if (decoded != static_cast<int>(sent.size()))
-		FW_LOG(Eval, warn, "{}: {} frames sent, {} decoded", stem, sent.size(), decoded);
-
 	r.mean = mean.mean();
 	r.ok = true;
 	return r;
 }
 
+std::string streamStem(const CodecVariant &variant)
+{
+	return variant.encoder + "_s" + std::to_string(variant.divisorSize) + "_f" +
+	       std::to_string(std::max(1, variant.divisorFps)) + (variant.passes == 2 ? "_2pass" : "");
+}
+
 } /* namespace */
+
+EncodedStream encodeVariant(const std::vector<cv::Mat> &frames, double fps, double targetKbps,
+			    const CodecVariant &variant, const std::string &workDir)
+{
+	const int width = frames[0].cols, height = frames[0].rows;
+	const int frameCount = static_cast<int>(frames.size());
+	const int d = std::max(1, variant.divisorFps);
+	const std::filesystem::path dir(workDir);
+
+	EncodedStream s;
+	s.variant = variant;
+	s.width = codec::scaledDimension(width, variant.divisorSize);
+	s.height = codec::scaledDimension(height, variant.divisorSize);
+	s.fps = fps / d;
+	s.targetKbps = targetKbps;
+
+	const std::string format = codec::bitstreamFormat(variant.encoder);
+	if (format.empty()) {
+		s.error = "unknown encoder " + variant.encoder;
+		return s;
+	}
+	const auto &encoders = availableEncoders();
+	if (std::find(encoders.begin(), encoders.end(), variant.encoder) == encoders.end()) {
+		s.error = "encoder " + variant.encoder + " not available in this ffmpeg";
+		return s;
+	}
+	if (variant.passes == 2 && variant.encoder != "libaom-av1") {
+		s.error = "two passes only with libaom-av1";
+		return s;
+	}
+
+	const std::string stem = streamStem(variant);
+	s.path = (dir / (stem + "." + format)).string();
+	const std::string encLog = (dir / (stem + ".enc.log")).string();
+	const std::string passLog = (dir / (stem + ".pass")).string();
+
+	const std::vector<int> sent = codec::sentFrames(frameCount, d);
+	s.sentFrames = static_cast<int>(sent.size());
+	if (variant.passes == 2) {
+		const std::string err = encodeOnce(frames, sent,
+			codec::encodeArguments(variant, width, height, fps, targetKbps, s.sentFrames, s.path, 1, passLog),
+			encLog + ".1");
+		if (!err.empty()) {
+			s.error = "pass 1: " + err;
+			return s;
+		}
+	}
+	if (const std::string err = encodeOnce(frames, sent,
+		    codec::encodeArguments(variant, width, height, fps, targetKbps, s.sentFrames, s.path,
+					   variant.passes == 2 ? 2 : 0, passLog), encLog);
+	    !err.empty()) {
+		s.error = err;
+		return s;
+	}
+
+	std::error_code ec;
+	const std::uintmax_t bytes = std::filesystem::file_size(s.path, ec);
+	if (ec) {
+		s.error = "no bit stream at " + s.path + ": " + ec.message();
+		return s;
+	}
+	s.actualKbps = codec::kbps(bytes, frameCount / fps);
+	s.ok = true;
+	return s;
+}
+
+std::string decodeShown(const EncodedStream &stream, int frameCount, cv::Size size,
+			const ShownFrameCallback &onFrame, int *decodedOut)
+{
+	const int d = std::max(1, stream.variant.divisorFps);
+	const std::string decLog = stream.path + ".dec.log";
+	Child dec;
+	int ret = spawn(codec::decodeArguments(stream.variant.encoder, stream.path), false, true, decLog, dec);
+	if (ret < 0)
+		return describe(ret, "cannot start ffmpeg decoder", decLog);
+
+	cv::Mat small(stream.height, stream.width, CV_8UC3), full;
+	int decoded = 0, next = 0;
+	while (next < frameCount && readAll(dec.stdoutFd, small.data, small.total() * 3) == 1) {
+		if (small.size() == size)
+			full = small;
+		else
+			cv::resize(small, full, size, 0, 0, cv::INTER_CUBIC);
+		/* Decoded frame k is shown for source frames k*d .. k*d + d - 1. */
+		const int end = std::min(frameCount, (decoded + 1) * d);
+		for (; next < end; ++next)
+			onFrame(next, full);
+		++decoded;
+	}
+	close(dec.stdoutFd);
+	ret = waitChild(dec);
+	if (decodedOut)
+		*decodedOut = decoded;
+	if (decoded == 0)
+		return describe(ret, "decoder produced no frame", decLog);
+	/* Past the last decoded frame, the last one stays on screen. */
+	for (; next < frameCount; ++next)
+		onFrame(next, full);
+	if (decoded != stream.sentFrames)
+		FW_LOG(Eval, warn, "{}: {} frames sent, {} decoded", stream.path, stream.sentFrames, decoded);
+	return {};
+}
 
 const std::vector<std::string> &availableEncoders()
 {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,12 @@ struct CodecVariant {
 	std::string encoder; /* "libx264" | "libsvtav1" | "libaom-av1" */
 	int divisorSize; /* 1, 2, 4: encode at width/d x height/d (rounded down to even) */
 	int divisorFps; /* 1, 2, 4: send every d-th frame */
+	/*
+	 * 1: one pass with the real-time settings (libaom-av1: -usage realtime);
+	 * 2: libaom-av1 only, two-pass good-quality VBR at -cpu-used 6, the
+	 * rate sweep's best-effort ceiling (no delay or buffer constraint).
+	 */
+	int passes = 1;
 };
 
 struct CodecResult {
@@ -65,6 +72,37 @@ std::vector<CodecResult> compareCodecs(const std::vector<cv::Mat> &frames, doubl
  */
 std::vector<CodecVariant> defaultCodecVariants();
 
+/* One variant encoded: the bit stream on disk and what it cost. */
+struct EncodedStream {
+	CodecVariant variant;
+	int width = 0, height = 0; /* encoded size */
+	double fps = 0; /* encoded frame rate */
+	double targetKbps = 0, actualKbps = 0;
+	std::string path; /* the elementary stream */
+	int sentFrames = 0;
+	bool ok = false;
+	std::string error;
+};
+
+/*
+ * Encodes `frames` with one variant (see compareCodecs for what is counted),
+ * into workDir/<encoder>_s<d>_f<d>[_2pass].<h264|obu>. The same preconditions
+ * as compareCodecs, checked by the caller.
+ */
+EncodedStream encodeVariant(const std::vector<cv::Mat> &frames, double fps, double targetKbps,
+			    const CodecVariant &variant, const std::string &workDir);
+
+/* Called once per source frame, in order, with the decoded frame shown at it (full size). */
+using ShownFrameCallback = std::function<void(int sourceFrame, const cv::Mat &shown)>;
+
+/*
+ * Decodes stream, upscales (bicubic) to `size` and frame-holds to frameCount
+ * source frames (see compareCodecs), calling onFrame for each. Returns the
+ * number of frames decoded, or an error.
+ */
+std::string decodeShown(const EncodedStream &stream, int frameCount, cv::Size size,
+			const ShownFrameCallback &onFrame, int *decoded = nullptr);
+
 /* Encoder names `ffmpeg -encoders` lists (run once, then cached); empty if ffmpeg is missing. */
 const std::vector<std::string> &availableEncoders();
 
@@ -92,10 +130,14 @@ std::string frameRate(double fps, int divisor);
 /* "h264" or "obu" (also the ffmpeg muxer/demuxer name); empty for an unknown encoder. */
 std::string bitstreamFormat(const std::string &encoder);
 
-/* ffmpeg arguments (argv[0] = "ffmpeg") to encode raw bgr24 from stdin. */
+/*
+ * ffmpeg arguments (argv[0] = "ffmpeg") to encode raw bgr24 from stdin. For
+ * a two-pass variant, pass is 1 (statistics to passLog, no output) or 2.
+ */
 std::vector<std::string> encodeArguments(const CodecVariant &variant, int width, int height,
 					 double fps, double targetKbps, int sentCount,
-					 const std::string &outPath);
+					 const std::string &outPath, int pass = 0,
+					 const std::string &passLog = {});
 
 /* ffmpeg arguments to decode outPath to raw bgr24 on stdout, one frame out per frame in. */
 std::vector<std::string> decodeArguments(const std::string &encoder, const std::string &inPath);

@@ -23,6 +23,10 @@ struct EvalOptions {
 	std::string landmarksPath;
 	bool sweep = false;
 	bool compareCodecs = false;
+	/* --rate-sweep: total rates in kbit/s (empty: no sweep). */
+	std::string rateSweep;
+	/* BRISQUE on every this-many-th output frame in the rate sweep. */
+	int brisqueStride = 10;
 	bool progress = true;
 };
 

@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "facewire/common/log.h"
 #include "facewire/common/quantization.h"
@@ -175,13 +176,10 @@ common::Result<BaseTexture, std::string> encodeBaseTexture(const ClipData &clip,
 	return base;
 }
 
-common::Result<ModeResult, std::string> runMode(const ClipData &clip, const BaseTexture &base,
-						const EvalOptions &options, const common::SelectorConfig &selector,
-						sender::KeyframeMode mode, const FrameCallback &onFrame)
+std::vector<sender::Keyframe> selectKeyframes(const ClipData &clip, const EvalOptions &options,
+					      const common::SelectorConfig &selector, sender::KeyframeMode mode,
+					      std::vector<double> *decisionNs)
 {
-	ModeResult out;
-
-	/* Sender: keyframe decisions, timed per frame. */
 	sender::KeyframePipeline pipeline(selector, mode);
 	std::vector<sender::Keyframe> keys;
 	for (std::size_t f = 0; f < clip.frames.size(); ++f) {
@@ -190,39 +188,59 @@ common::Result<ModeResult, std::string> runMode(const ClipData &clip, const Base
 		/* Selection always sees the smoothed points; what is sent may be the raw ones. */
 		const common::FeatureVector &sent = options.stream.smoothSelectionOnly ? a.points : clip.points[f];
 		pipeline.push(static_cast<int64_t>(f), a.faceFound, sent, clip.points[f], keys);
-		if (a.faceFound)
-			out.decisionNs.push_back(
-				std::chrono::duration<double, std::nano>(Clock::now() - t0).count());
+		if (a.faceFound && decisionNs)
+			decisionNs->push_back(std::chrono::duration<double, std::nano>(Clock::now() - t0).count());
 	}
 	pipeline.finish(keys);
+	return keys;
+}
 
-	/* The wire: every message to bytes and back. */
+common::Result<WireResult, std::string> sendOverWire(const ClipData &clip, const EvalOptions &options,
+						     const common::SelectorConfig &selector,
+						     std::span<const uint8_t> texture,
+						     const std::vector<sender::Keyframe> &keys)
+{
 	sender::StreamSettings settings = options.stream;
 	settings.selector = selector;
 	WireSetup setup;
 	setup.session = sender::sessionParams(settings, clip.size, clip.fps, clip.baseFrame);
 	setup.quantStep = settings.quantStep;
-	auto wire = transmit(setup, base.bytes, keys);
-	if (!wire)
-		return common::unexpected(wire.error());
-	out.wire = wire->stats;
-	out.keyframeDatagrams = std::move(wire->keyframeDatagrams);
-	out.wireTotal = out.wire.sessionBytes + out.wire.textureBytes + out.wire.keyframeBytes + out.wire.byeBytes;
+	return transmit(setup, texture, keys);
+}
 
+uint64_t wireBytes(const WireStats &w)
+{
+	return w.sessionBytes + w.textureBytes + w.keyframeBytes + w.byeBytes;
+}
+
+uint64_t wireDatagrams(const WireStats &w)
+{
+	return w.sessionDatagrams + w.textureDatagrams + w.keyframeDatagrams + w.byeDatagrams;
+}
+
+common::Result<int, std::string> renderReceived(const ClipData &clip, const EvalOptions &options,
+						const WireResult &wire, const FrameCallback &onFrame,
+						std::vector<double> *renderMs)
+{
 	/* Receiver: the texture as decoded from the reassembled bytes. */
-	cv::Mat texture = cv::imdecode(wire->texture, cv::IMREAD_COLOR);
-	if (texture.empty() || texture.size() != clip.size)
+	cv::Mat texture = cv::imdecode(wire.texture, cv::IMREAD_COLOR);
+	if (texture.empty() || texture.cols > clip.size.width || texture.rows > clip.size.height)
 		return common::unexpected(std::string("the receiver could not decode the base texture"));
+	if (texture.size() != clip.size) {
+		/* A thin link's texture is smaller: scaled up as receiver_core.cpp does. */
+		cv::Mat full;
+		cv::resize(texture, full, clip.size, 0, 0, cv::INTER_CUBIC);
+		texture = full;
+	}
 
 	receiver::FeatureTrack track;
 	common::FeatureVector baseFv{};
 	bool haveBase = false;
-	for (const auto &k : wire->keyframes) {
+	for (const auto &k : wire.keyframes) {
 		common::FeatureVector fv;
 		if (!common::dequantise(k.coords, options.stream.quantStep, fv))
 			return common::unexpected(fmt::format("keyframe {} has {} coordinates", k.frame, k.coords.size()));
 		track.addKeyframe(k.frame, fv);
-		out.keyframes.push_back(k.frame);
 		if (k.frame == clip.baseFrame) {
 			baseFv = fv;
 			haveBase = true;
@@ -238,24 +256,55 @@ common::Result<ModeResult, std::string> runMode(const ClipData &clip, const Base
 	if (!recon)
 		return common::unexpected(recon.error());
 
+	int held = 0;
 	cv::Mat rendered;
-	out.perFrame.reserve(clip.frames.size());
 	for (std::size_t f = 0; f < clip.frames.size(); ++f) {
 		common::FeatureVector fv;
 		const receiver::TrackStatus st = track.featuresAt(static_cast<int64_t>(f), fv);
 		if (st == receiver::TrackStatus::Before || st == receiver::TrackStatus::Held) {
 			/* Before the base frame or after the last keyframe there is nothing to move to. */
-			++out.framesHeld;
+			++held;
 			if (st == receiver::TrackStatus::Before)
 				fv = baseFv;
 		}
 		const auto t0 = Clock::now();
 		(*recon)->render(fv, rendered);
-		out.renderMs.push_back(msSince(t0));
-		out.perFrame.push_back(common::compareFrames(clip.refs[f], rendered, clip.faceBoxes[f]));
-		if (onFrame)
-			onFrame(static_cast<int64_t>(f), rendered);
+		if (renderMs)
+			renderMs->push_back(msSince(t0));
+		onFrame(static_cast<int64_t>(f), rendered);
 	}
+	return held;
+}
+
+common::Result<ModeResult, std::string> runMode(const ClipData &clip, const BaseTexture &base,
+						const EvalOptions &options, const common::SelectorConfig &selector,
+						sender::KeyframeMode mode, const FrameCallback &onFrame)
+{
+	ModeResult out;
+
+	/* Sender: keyframe decisions, timed per frame. */
+	const std::vector<sender::Keyframe> keys = selectKeyframes(clip, options, selector, mode, &out.decisionNs);
+
+	/* The wire: every message to bytes and back. */
+	auto wire = sendOverWire(clip, options, selector, base.bytes, keys);
+	if (!wire)
+		return common::unexpected(wire.error());
+	out.wire = wire->stats;
+	out.wireTotal = wireBytes(out.wire);
+	for (const auto &k : wire->keyframes)
+		out.keyframes.push_back(k.frame);
+
+	out.perFrame.reserve(clip.frames.size());
+	auto held = renderReceived(clip, options, *wire, [&](int64_t f, const cv::Mat &rendered) {
+		out.perFrame.push_back(common::compareFrames(clip.refs[static_cast<std::size_t>(f)], rendered,
+							     clip.faceBoxes[static_cast<std::size_t>(f)]));
+		if (onFrame)
+			onFrame(f, rendered);
+	}, &out.renderMs);
+	if (!held)
+		return common::unexpected(held.error());
+	out.framesHeld = *held;
+	out.keyframeDatagrams = std::move(wire->keyframeDatagrams);
 
 	const double duration = static_cast<double>(clip.frames.size()) / clip.fps;
 	out.volumeRatio = static_cast<double>(keys.size()) / static_cast<double>(clip.frames.size());

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -73,6 +74,32 @@ struct ModeResult {
 };
 
 using FrameCallback = std::function<void(int64_t frame, const cv::Mat &output)>;
+
+/* The sender's keyframe decisions over the clip (decisionNs, if given, gets each face frame's time). */
+std::vector<sender::Keyframe> selectKeyframes(const ClipData &clip, const EvalOptions &options,
+					      const common::SelectorConfig &selector, sender::KeyframeMode mode,
+					      std::vector<double> *decisionNs = nullptr);
+
+/* SESSION, texture, keyframes and BYE through wire bytes (options.stream: quant step, SESSION). */
+common::Result<WireResult, std::string> sendOverWire(const ClipData &clip, const EvalOptions &options,
+						     const common::SelectorConfig &selector,
+						     std::span<const uint8_t> texture,
+						     const std::vector<sender::Keyframe> &keys);
+
+/* Every payload byte of a wire run (UDP/IPv4 headers not included). */
+uint64_t wireBytes(const WireStats &w);
+uint64_t wireDatagrams(const WireStats &w);
+
+/*
+ * The receiver half: decodes the texture (scaled up to the frame when it was
+ * sent smaller, as the receiver does), interpolates the decoded keyframes and
+ * renders every frame, calling onFrame(f, image). Returns the frames held
+ * (before the base frame or past the last keyframe); renderMs gets each
+ * frame's time if given.
+ */
+common::Result<int, std::string> renderReceived(const ClipData &clip, const EvalOptions &options,
+						const WireResult &wire, const FrameCallback &onFrame,
+						std::vector<double> *renderMs = nullptr);
 
 /* Keyframes of `mode` -> wire -> decode -> interpolation -> reconstruction -> metrics. */
 common::Result<ModeResult, std::string> runMode(const ClipData &clip, const BaseTexture &base,

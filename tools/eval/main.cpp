@@ -19,6 +19,7 @@
 
 #include "codec_compare.h"
 #include "eval_run.h"
+#include "rate_sweep.h"
 #include "video_writer.h"
 
 extern char **environ;
@@ -84,6 +85,53 @@ json modeJson(const ModeResult &r)
 		r.wire.keyframeDatagrams ? static_cast<double>(r.wire.keyframeBytes) / static_cast<double>(r.wire.keyframeDatagrams) : 0.0;
 	j["frames_held"] = r.framesHeld;
 	return j;
+}
+
+json rateSweepJson(const SweepResult &sweep)
+{
+	json list = json::array();
+	for (const SweepPoint &p : sweep.points) {
+		const SweepMeasures &m = p.measures;
+		json j = {
+			{ "system", p.system }, { "target_kbps", p.targetKbps }, { "actual_kbps", p.actualKbps },
+			{ "within_budget", p.withinBudget }, { "ok", p.ok },
+		};
+		if (!p.ok) {
+			j["error"] = p.error;
+			list.push_back(j);
+			continue;
+		}
+		j["psnr_y_db"] = number(m.psnrYDb);
+		j["ssim_y"] = number(m.ssimY);
+		j["psnr_face_db"] = number(m.psnrFaceDb);
+		j["gmsd"] = number(m.gmsd);
+		j["brisque"] = number(m.brisque);
+		j["fps"] = p.fps;
+		j["landmark_error_iod"] = number(m.landmarkErrorIod);
+		j["landmark_error_iod_p95"] = number(m.landmarkErrorIodP95);
+		j["iris_error_iod"] = number(m.irisErrorIod);
+		j["iris_error_iod_p95"] = number(m.irisErrorIodP95);
+		j["landmark_frames"] = m.landmarkFrames;
+		j["output_faces_missing"] = m.outputFacesMissing;
+		j["iris_frames"] = m.irisFrames;
+		json v = { { "width", p.width }, { "height", p.height }, { "fps", p.fps },
+			   { "variants_tried", p.variantsTried } };
+		if (p.system == "facewire") {
+			v["lookahead"] = p.lookahead;
+			v["threshold"] = p.threshold;
+			v["quant_step"] = p.quantStep;
+			v["texture_quality"] = p.textureQuality;
+			v["texture_bytes"] = p.textureBytes;
+			v["keyframe_bytes"] = p.keyframeBytes;
+			v["other_bytes"] = p.otherBytes;
+			v["datagrams"] = p.datagrams;
+			v["keyframes_per_s"] = p.keyframesPerSecond;
+			v["wire_kbps_udp"] = p.wireKbpsUdp;
+		}
+		j["variant"] = v;
+		list.push_back(j);
+	}
+	return list;
 }
 
 const char *thresholdModeName(common::ThresholdMode m)
@@ -167,6 +215,11 @@ int main(int argc, char **argv)
 	app.add_option("--landmarks", opt.landmarksPath, "Write every frame's feature vector as CSV here");
 	app.add_flag("--sweep", opt.sweep, "Also run N in {3,5,7} x several thresholds (paper Fig. 6)");
 	app.add_flag("--compare-codecs", opt.compareCodecs, "Encode the clip with x264/AV1 at the same bits and score them");
+	app.add_option("--rate-sweep", opt.rateSweep,
+		       "Total rates in kbit/s, e.g. 2,4,8,16,32: facewire (texture included) and x264, SVT-AV1, "
+		       "libaom 2-pass at each, every measure (JSON rate_sweep)");
+	app.add_option("--brisque-stride", opt.brisqueStride, "Rate sweep: BRISQUE on every n-th output frame")
+		->check(CLI::Range(1, 1000))->capture_default_str();
 	app.add_flag("--quiet,-q", quiet, "No progress lines");
 	app.add_option("--log-level", logLevel, "trace, debug, info, warn, error, off")->capture_default_str();
 	try {
@@ -177,6 +230,15 @@ int main(int argc, char **argv)
 	}
 
 	opt.progress = !quiet;
+	std::vector<double> sweepRates;
+	if (!opt.rateSweep.empty()) {
+		auto rates = parseRates(opt.rateSweep);
+		if (!rates) {
+			fmt::print(stderr, "facewire-eval: --rate-sweep: {}\n", rates.error());
+			return kExitUsage;
+		}
+		sweepRates = *rates;
+	}
 	opt.stream.selector.mode = thresholdMode == "px" ? common::ThresholdMode::Pixels : common::ThresholdMode::InterOcular;
 	if (!common::setLogLevel(logLevel.c_str())) {
 		fmt::print(stderr, "facewire-eval: unknown log level '{}'\n", logLevel);
@@ -415,6 +477,25 @@ int main(int argc, char **argv)
 		std::error_code ec;
 		fs::remove_all(work, ec);
 		out["codecs"] = codecs;
+	}
+
+	if (!sweepRates.empty()) {
+		const fs::path work = fs::temp_directory_path() / fmt::format("facewire-sweep-{}", getpid());
+		RateSweepOptions so;
+		so.ratesKbps = sweepRates;
+		so.brisqueStride = opt.brisqueStride;
+		so.workDir = work.string();
+		auto sweep = runRateSweep(clip, opt, so);
+		std::error_code ec;
+		fs::remove_all(work, ec);
+		if (!sweep) {
+			fmt::print(stderr, "facewire-eval: rate sweep: {}\n", sweep.error());
+			return kExitFailed;
+		}
+		out["rate_sweep"] = rateSweepJson(*sweep);
+		out["rate_sweep_reference"] = { { "brisque", number(sweep->inputBrisque) },
+						{ "brisque_stride", opt.brisqueStride },
+						{ "budget_tolerance", kBudgetTolerance } };
 	}
 
 	if (!opt.dumpKeyframesPath.empty()) {

@@ -97,6 +97,27 @@ TEST(CodecCompare, EncodeArgumentsForSvtAv1)
 	EXPECT_TRUE(hasPair(a, "-f", "obu"));
 }
 
+TEST(CodecCompare, EncodeArgumentsForAomTwoPass)
+{
+	const tools::CodecVariant v{ "libaom-av1", 2, 2, 2 };
+	const auto first = encodeArguments(v, 512, 512, 30.0, 8.0, 150, "/w/a.obu", 1, "/w/a.pass");
+	EXPECT_TRUE(hasPair(first, "-pass", "1"));
+	EXPECT_TRUE(hasPair(first, "-passlogfile", "/w/a.pass"));
+	EXPECT_TRUE(hasPair(first, "-usage", "good"));
+	EXPECT_TRUE(hasPair(first, "-f", "null"));
+	EXPECT_FALSE(has(first, "/w/a.obu"));
+	const auto second = encodeArguments(v, 512, 512, 30.0, 8.0, 150, "/w/a.obu", 2, "/w/a.pass");
+	EXPECT_TRUE(hasPair(second, "-pass", "2"));
+	EXPECT_TRUE(hasPair(second, "-b:v", "8000"));
+	EXPECT_TRUE(hasPair(second, "-vf", "scale=256:256:flags=bicubic"));
+	EXPECT_TRUE(hasPair(second, "-f", "obu"));
+	EXPECT_EQ(second.back(), "/w/a.obu");
+	/* One pass stays the real-time configuration. */
+	const auto rt = encodeArguments({ "libaom-av1", 1, 1 }, 512, 512, 30.0, 8.0, 150, "/w/b.obu");
+	EXPECT_TRUE(hasPair(rt, "-usage", "realtime"));
+	EXPECT_FALSE(has(rt, "-pass"));
+}
+
 TEST(CodecCompare, DecodeArguments)
 {
 	const auto a = decodeArguments("libaom-av1", "in.obu");
