@@ -17,6 +17,7 @@ int main(int argc, char **argv)
 {
 	sender::SenderDaemonConfig cfg;
 	std::string thresholdMode = "px", logLevel = "info", cameraSize, cameraFormat;
+	std::string selectorName = "paper", maxError;
 	double cameraFps = 0;
 	bool listDevices = false;
 
@@ -53,6 +54,11 @@ int main(int argc, char **argv)
 		->check(CLI::NonNegativeNumber)->capture_default_str();
 	app.add_option("--lookahead,-N", cfg.stream.selector.lookahead, "Predictive frames N")->check(CLI::Range(1, 64))->capture_default_str();
 	app.add_option("--threshold,-t", cfg.stream.selector.threshold, "Reversal threshold")->check(CLI::PositiveNumber)->capture_default_str();
+	app.add_option("--selector", selectorName,
+		       "Keyframe selector: paper (Fig. 3 reversals), even (every N-th frame) or error-bounded "
+		       "(the receiver's interpolation kept within --max-error; N is its longest gap)")
+		->check(CLI::IsMember({ "paper", "even", "error-bounded" }))->capture_default_str();
+	app.add_option("--max-error", maxError, "error-bounded: the bound on every point, e.g. 1.5px or 2%iod (default 1.5px)");
 	app.add_option("--threshold-mode", thresholdMode, "px or iod")->check(CLI::IsMember({ "px", "iod" }))->capture_default_str();
 	app.add_option("--quant-step", cfg.stream.quantStep, "Coordinate step in pixels")->check(CLI::Range(1.0 / 64, 8.0))->capture_default_str();
 	app.add_option("--texture-quality", cfg.stream.textureQuality, "JPEG quality of the base texture")->check(CLI::Range(1, 100))->capture_default_str();
@@ -100,6 +106,13 @@ int main(int argc, char **argv)
 	else if (cameraFormat == "mjpeg")
 		cfg.camera.pixelFormat = common::kFourccMjpeg;
 	cfg.stream.selector.mode = thresholdMode == "px" ? common::ThresholdMode::Pixels : common::ThresholdMode::InterOcular;
+	/* After --quant-step: the error-bounded selector models the stream's rounding. */
+	auto selector = sender::selectorFromFlags(cfg.stream, selectorName, maxError);
+	if (!selector) {
+		fmt::print(stderr, "facewire-sender: {}\n", selector.error());
+		return sender::kSenderExitUsage;
+	}
+	cfg.stream.selector = *selector;
 	cv::setNumThreads(1);
 	return sender::runSenderDaemon(cfg);
 }

@@ -8,8 +8,22 @@
 
 namespace facewire::sender {
 
+KeyframePipeline::Selector KeyframePipeline::makeSelector(const common::SelectorConfig &config)
+{
+	switch (config.kind) {
+	case common::SelectorKind::Even:
+		return common::EvenSelector(static_cast<double>(config.lookahead));
+	case common::SelectorKind::ErrorBounded:
+		return common::ErrorBoundedSelector(
+			{ config.lookahead, config.maxError, config.errorUnit, config.quantStep });
+	case common::SelectorKind::Paper:
+		break;
+	}
+	return common::KeyframeSelector(config);
+}
+
 KeyframePipeline::KeyframePipeline(const common::SelectorConfig &config, KeyframeMode mode)
-	: mode_(mode), selector_(config),
+	: mode_(mode), selector_(makeSelector(config)),
 	  keep_(static_cast<std::size_t>(std::max(config.lookahead, 1)) + 1)
 {
 }
@@ -24,8 +38,7 @@ void KeyframePipeline::push(int64_t frame, bool faceFound, const common::Feature
 			    const common::FeatureVector &selectionPoints, std::vector<Keyframe> &out)
 {
 	if (!faceFound) {
-		if (auto d = selector_.flush())
-			emit(*d, out);
+		flushSelector(out);
 		recent_.clear();
 		return;
 	}
@@ -39,16 +52,48 @@ void KeyframePipeline::push(int64_t frame, bool faceFound, const common::Feature
 	if (recent_.size() > keep_)
 		recent_.pop_front();
 
-	if (auto d = selector_.push(frame, common::computeCriteria(selectionPoints),
-				    common::interOcularDistance(selectionPoints)))
-		emit(*d, out);
+	decisions_.clear();
+	if (auto *paper = std::get_if<common::KeyframeSelector>(&selector_)) {
+		if (auto d = paper->push(frame, common::computeCriteria(selectionPoints),
+					 common::interOcularDistance(selectionPoints)))
+			decisions_.push_back(*d);
+	} else if (auto *even = std::get_if<common::EvenSelector>(&selector_)) {
+		if (auto d = even->push(frame))
+			decisions_.push_back(*d);
+	} else if (auto *bounded = std::get_if<common::ErrorBoundedSelector>(&selector_)) {
+		/* The bound is on what is sent, against the best estimate of where the points are. */
+		bounded->push(frame, points, selectionPoints, decisions_);
+	}
+	for (const auto &d : decisions_)
+		emit(d, out);
 }
 
 void KeyframePipeline::finish(std::vector<Keyframe> &out)
 {
-	if (auto d = selector_.flush())
-		emit(*d, out);
+	flushSelector(out);
 	recent_.clear();
+}
+
+int64_t KeyframePipeline::framesOverBound() const
+{
+	const auto *bounded = std::get_if<common::ErrorBoundedSelector>(&selector_);
+	return bounded ? bounded->framesOverBound() : 0;
+}
+
+void KeyframePipeline::flushSelector(std::vector<Keyframe> &out)
+{
+	decisions_.clear();
+	if (auto *paper = std::get_if<common::KeyframeSelector>(&selector_)) {
+		if (auto d = paper->flush())
+			decisions_.push_back(*d);
+	} else if (auto *even = std::get_if<common::EvenSelector>(&selector_)) {
+		if (auto d = even->flush())
+			decisions_.push_back(*d);
+	} else if (auto *bounded = std::get_if<common::ErrorBoundedSelector>(&selector_)) {
+		bounded->flush(decisions_);
+	}
+	for (const auto &d : decisions_)
+		emit(d, out);
 }
 
 void KeyframePipeline::emit(const common::KeyframeDecision &d, std::vector<Keyframe> &out)

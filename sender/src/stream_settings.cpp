@@ -2,9 +2,56 @@
 /* SESSION parameters from stream settings: one mapping for the daemon and the eval tool. */
 #include "facewire/sender/stream_settings.h"
 
+#include <charconv>
 #include <cmath>
 
+#include <fmt/format.h>
+
 namespace facewire::sender {
+
+common::Result<common::SelectorConfig, std::string> selectorFromFlags(const StreamSettings &settings,
+								      std::string_view kind,
+								      std::string_view maxError)
+{
+	common::SelectorConfig sel = settings.selector;
+	sel.quantStep = settings.quantStep;
+	if (kind == "paper")
+		sel.kind = common::SelectorKind::Paper;
+	else if (kind == "even")
+		sel.kind = common::SelectorKind::Even;
+	else if (kind == "error-bounded")
+		sel.kind = common::SelectorKind::ErrorBounded;
+	else
+		return common::unexpected(fmt::format("--selector {}: expected paper, even or error-bounded", kind));
+
+	if (maxError.empty())
+		return sel;
+	std::string_view unit;
+	float value = 0;
+	/* from_chars for float is in GCC 11+; the text is ASCII so no locale gets in the way. */
+	const auto [end, ec] = std::from_chars(maxError.data(), maxError.data() + maxError.size(), value);
+	if (ec == std::errc())
+		unit = maxError.substr(static_cast<std::size_t>(end - maxError.data()));
+	const bool percent = unit == "%iod" || unit == "%IOD" || unit == "%";
+	if (ec != std::errc() || !(unit.empty() || unit == "px" || percent) || !(value > 0) || !std::isfinite(value))
+		return common::unexpected(fmt::format("--max-error {}: expected a positive bound, e.g. 1.5px or 2%iod", maxError));
+	sel.maxError = percent ? value / 100.0f : value;
+	sel.errorUnit = percent ? common::ThresholdMode::InterOcular : common::ThresholdMode::Pixels;
+	return sel;
+}
+
+const char *selectorKindName(common::SelectorKind kind)
+{
+	switch (kind) {
+	case common::SelectorKind::Even:
+		return "even";
+	case common::SelectorKind::ErrorBounded:
+		return "error-bounded";
+	case common::SelectorKind::Paper:
+		break;
+	}
+	return "paper";
+}
 
 protocol::SessionParams sessionParams(const StreamSettings &settings, cv::Size size, double fps, int64_t baseFrame)
 {

@@ -83,3 +83,63 @@ TEST(KeyframePipeline, SelectsOnOnePointSetAndSendsAnother)
 	EXPECT_EQ(out[1].frame, 3);
 	EXPECT_EQ(out[1].points[0].x, face(2, 103.0f)[0].x);
 }
+
+namespace {
+
+common::SelectorConfig selector(common::SelectorKind kind, int lookahead, float maxError = 1.5f)
+{
+	common::SelectorConfig c;
+	c.kind = kind;
+	c.lookahead = lookahead;
+	c.maxError = maxError;
+	return c;
+}
+
+} /* namespace */
+
+TEST(KeyframePipeline, EvenKindSendsEveryNthFrame)
+{
+	KeyframePipeline p(selector(common::SelectorKind::Even, 3), KeyframeMode::Interp);
+	std::vector<Keyframe> out;
+	for (int f = 0; f < 8; ++f)
+		p.push(f, true, face(2, static_cast<float>(f)), out);
+	p.finish(out);
+	EXPECT_EQ(frames(out), (std::vector<int64_t>{ 0, 3, 6, 7 }));
+	EXPECT_EQ(out[2].points[0].x, face(2, 6.0f)[0].x);
+}
+
+TEST(KeyframePipeline, ErrorBoundedKindCatchesAMouthThePaperSelectorMisses)
+{
+	/* The mouth opens 3 px for frames 3..4: below the paper's 4 px reversal threshold. */
+	const float mouth[] = { 2, 2, 2, 5, 5, 2, 2, 2, 2, 2, 2 };
+	std::vector<Keyframe> paper, bounded;
+	KeyframePipeline pp({ 5, 4.0f, common::ThresholdMode::Pixels }, KeyframeMode::Interp);
+	KeyframePipeline pb(selector(common::SelectorKind::ErrorBounded, 5, 0.9f), KeyframeMode::Interp);
+	for (int f = 0; f < 11; ++f) {
+		pp.push(f, true, face(mouth[f]), paper);
+		pb.push(f, true, face(mouth[f]), bounded);
+	}
+	pp.finish(paper);
+	pb.finish(bounded);
+	EXPECT_EQ(frames(paper), (std::vector<int64_t>{ 0, 5, 10 }));
+	/* Every edge of the opening is a keyframe: a ramp over any of them would miss by 1 px or more. */
+	EXPECT_EQ(frames(bounded), (std::vector<int64_t>{ 0, 2, 3, 4, 5, 10 }));
+	EXPECT_EQ(bounded[1].reason, common::KeyframeReason::Bound);
+	EXPECT_EQ(bounded[2].points[66].y, face(5)[66].y);
+	EXPECT_EQ(pb.framesOverBound(), 0);
+}
+
+TEST(KeyframePipeline, ErrorBoundedKindEndsARunAtAFaceGap)
+{
+	KeyframePipeline p(selector(common::SelectorKind::ErrorBounded, 8), KeyframeMode::Interp);
+	std::vector<Keyframe> out;
+	for (int f = 0; f < 4; ++f)
+		p.push(f, true, face(2), out);
+	p.push(4, false, {}, out);
+	for (int f = 5; f < 8; ++f)
+		p.push(f, true, face(2), out);
+	p.finish(out);
+	EXPECT_EQ(frames(out), (std::vector<int64_t>{ 0, 3, 5, 7 }));
+	EXPECT_EQ(out[1].reason, common::KeyframeReason::Flush);
+	EXPECT_EQ(out[2].reason, common::KeyframeReason::First);
+}

@@ -4,8 +4,11 @@
 
 #include <cstdint>
 #include <deque>
+#include <variant>
 #include <vector>
 
+#include "facewire/common/error_bounded_selector.h"
+#include "facewire/common/even_selector.h"
 #include "facewire/common/keyframe_selector.h"
 #include "facewire/common/landmarks.h"
 
@@ -23,9 +26,13 @@ struct Keyframe {
 };
 
 /*
- * Runs the selector over analysed frames and hands out each decided
- * keyframe with its feature vector. It keeps the last N + 1 feature vectors,
- * since a decision names a frame up to N frames back.
+ * Runs the selector config.kind names over analysed frames and hands out
+ * each decided keyframe with its feature vector: the paper's (criteria of
+ * the selection points), evenly spaced (every lookahead-th frame) or
+ * error-bounded (the receiver's interpolation of the sent points kept within
+ * config.maxError of the selection points; config.quantStep must be the
+ * stream's). It keeps the last N + 1 feature vectors, since a decision names
+ * a frame up to N frames back.
  *
  * A frame without a face ends the current run: the last face frame becomes a
  * keyframe (so the receiver's interpolation ends on a real measurement) and
@@ -47,6 +54,8 @@ public:
 	void finish(std::vector<Keyframe> &out);
 
 	KeyframeMode mode() const { return mode_; }
+	/* Error-bounded only: frames the receiver will show further than the bound (0 otherwise). */
+	int64_t framesOverBound() const;
 
 private:
 	struct Held {
@@ -54,10 +63,17 @@ private:
 		common::FeatureVector points;
 	};
 
+	using Selector = std::variant<common::KeyframeSelector, common::EvenSelector, common::ErrorBoundedSelector>;
+
+	static Selector makeSelector(const common::SelectorConfig &config);
+	/* Ends the selector's run; emits what it decided. */
+	void flushSelector(std::vector<Keyframe> &out);
 	void emit(const common::KeyframeDecision &d, std::vector<Keyframe> &out);
 
 	KeyframeMode mode_;
-	common::KeyframeSelector selector_;
+	Selector selector_;
+	/* Scratch for the decisions of one push, kept to avoid an allocation per frame. */
+	std::vector<common::KeyframeDecision> decisions_;
 	std::deque<Held> recent_;
 	std::size_t keep_;
 };

@@ -4,11 +4,13 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 
 #include <opencv2/core/types.hpp>
 
 #include "facewire/common/keyframe_selector.h"
 #include "facewire/common/landmark_filter.h"
+#include "facewire/common/result.h"
 #include "facewire/protocol/messages.h"
 
 namespace facewire::sender {
@@ -32,6 +34,21 @@ struct StreamSettings {
 	std::string modelPath = "/usr/share/dlib/shape_predictor_68_face_landmarks.dat";
 	double detectScale = 0.5;
 };
+
+/*
+ * The selector of a stream from the --selector and --max-error flags (one
+ * parser for the daemon and the eval tool): kind "paper", "even" or
+ * "error-bounded"; maxError "1.5", "1.5px" (pixels) or "2%iod" / "2%"
+ * (percent of the inter-ocular distance), empty for the default. The
+ * result's quantStep is settings.quantStep, so the error-bounded selector
+ * models the rounding the receiver sees. An error says which flag is wrong.
+ */
+common::Result<common::SelectorConfig, std::string> selectorFromFlags(const StreamSettings &settings,
+								      std::string_view kind,
+								      std::string_view maxError);
+
+/* "paper", "even", "error-bounded": the names selectorFromFlags reads. */
+const char *selectorKindName(common::SelectorKind kind);
 
 /* The SESSION a stream of these settings announces (texture fields left to the fragmenter). */
 protocol::SessionParams sessionParams(const StreamSettings &settings, cv::Size size, double fps, int64_t baseFrame);
