@@ -416,6 +416,101 @@ def plot_rate_quality(doc, out_dir):
     return name
 
 
+# The rate sweep's measures, in the JSON's field names: (field, label, higher is better).
+SWEEP_MEASURES = [
+    ("psnr_y_db", "PSNR-Y (dB)", True),
+    ("ssim_y", "SSIM-Y", True),
+    ("psnr_face_db", "face PSNR (dB)", True),
+    ("gmsd", "GMSD (lower is better)", False),
+    ("brisque", "BRISQUE (lower is better)", False),
+    ("landmark_error_iod", "landmark error, % IOD (lower is better)", False),
+    ("iris_error_iod", "iris error, % IOD (lower is better)", False),
+    ("fps", "frames per second delivered", True),
+]
+SWEEP_SYSTEMS = ["facewire", "libx264", "libsvtav1", "libaom"]
+
+
+def sweep_points(doc):
+    """The rate_sweep entries that ran, grouped by system, each sorted by target rate."""
+    out = {}
+    for p in doc.get("rate_sweep", []) or []:
+        if not isinstance(p, dict) or not p.get("ok", True) or not is_number(p.get("actual_kbps")):
+            continue
+        out.setdefault(str(p.get("system", "?")), []).append(p)
+    for pts in out.values():
+        pts.sort(key=lambda p: (p.get("target_kbps") or 0))
+    order = [s for s in SWEEP_SYSTEMS if s in out] + sorted(s for s in out if s not in SWEEP_SYSTEMS)
+    return [(s, out[s]) for s in order]
+
+
+def plot_rate_sweep(doc, out_dir):
+    """One plot per measure against actual kbit/s, one curve per system; returns [(file, label)]."""
+    systems = sweep_points(doc)
+    if not systems:
+        return []
+    markers = ["*", "o", "s", "^", "v", "D"]
+    made = []
+    for field, label, _ in SWEEP_MEASURES:
+        curves = []
+        for system, pts in systems:
+            xy = [(p["actual_kbps"], p[field]) for p in pts if is_number(p.get(field))]
+            if xy:
+                curves.append((system, xy))
+        if not curves:
+            continue
+        fig, ax = plt.subplots(figsize=(5.2, 3.6), dpi=100)
+        for i, (system, xy) in enumerate(curves):
+            ax.plot([x for x, _ in xy], [y for _, y in xy], marker=markers[i % len(markers)],
+                    markersize=9 if system == "facewire" else 6, label=system,
+                    color="C3" if system == "facewire" else f"C{i}")
+        xs = [x for _, xy in curves for x, _ in xy]
+        if xs and min(xs) > 0 and max(xs) / min(xs) > 4:
+            ax.set_xscale("log", base=2)
+        ax.set_xlabel("actual bit rate, everything included (kbit/s)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7, loc="best")
+        fig.tight_layout()
+        name = f"rate_sweep_{field}.png"
+        fig.savefig(os.path.join(out_dir, name))
+        plt.close(fig)
+        made.append((name, label))
+    return made
+
+
+def section_rate_sweep(page, doc, plots):
+    systems = sweep_points(doc)
+    failed = [p for p in doc.get("rate_sweep", []) or [] if isinstance(p, dict) and not p.get("ok", True)]
+    if not systems and not failed:
+        return
+    page.add("<h2>Rate sweep: facewire and codecs at the same total rates</h2>")
+    if plots:
+        page.add('<div class="row">' + "".join(
+            f'<img class="plot" src="{esc(name)}" alt="{esc(label)} vs actual bit rate, one curve per system">'
+            for name, label in plots) + "</div>")
+    rows = []
+    for system, pts in systems:
+        for p in pts:
+            v = p.get("variant", {}) if isinstance(p.get("variant"), dict) else {}
+            size = f"{v['width']}×{v['height']}" if is_number(v.get("width")) and is_number(v.get("height")) else "–"
+            rows.append([system, num(p.get("target_kbps"), 1), num(p.get("actual_kbps"), 2),
+                         ("yes", None) if p.get("within_budget") else ("over", "bad"), size,
+                         num(p.get("fps"), 2), num(p.get("psnr_y_db"), 2), num(p.get("ssim_y"), 3),
+                         num(p.get("psnr_face_db"), 2), num(p.get("gmsd"), 3), num(p.get("brisque"), 1),
+                         num(p.get("landmark_error_iod"), 2), num(p.get("iris_error_iod"), 2)])
+    for p in failed:
+        rows.append([str(p.get("system", "?")), num(p.get("target_kbps"), 1), "–",
+                     ("failed: " + str(p.get("error", "?")), "bad")] + ["–"] * 9)
+    page.table(["system", "target kbit/s", "actual kbit/s", "within budget", "size", "fps", "PSNR-Y",
+                "SSIM-Y", "face PSNR", "GMSD", "BRISQUE", "landmarks % IOD", "iris % IOD"], rows)
+    ref = doc.get("rate_sweep_reference", {})
+    if isinstance(ref, dict) and is_number(ref.get("brisque")):
+        page.note(f"BRISQUE of the input itself: {num(ref['brisque'], 1)}. Sizes: facewire's texture as sent, "
+                  "the codecs' encoded picture. Rates count every byte each system sends over the clip "
+                  "(facewire: SESSION, texture, keyframes, BYE; codecs: the elementary stream), without "
+                  "UDP/IP headers.")
+
+
 def section_codecs(page, doc):
     codecs = [c for c in doc.get("codecs", []) if isinstance(c, dict)]
     if not codecs:
@@ -516,6 +611,8 @@ def build(doc, json_dir, out_dir):
                       f"duration, base texture included), {num(key_kbps, 2)} kbit/s for keyframes alone. "
                       "PSNR rewards pixel-aligned blur; look at the frames too.")
         section_codecs(page, doc)
+
+    section_rate_sweep(page, doc, plot_rate_sweep(doc, out_dir))
 
     section_samples(page, copy_samples(doc, json_dir, out_dir))
 

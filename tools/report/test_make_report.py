@@ -214,5 +214,61 @@ class ReportTest(unittest.TestCase):
         self.assertAlmostEqual(key, 5.1)
 
 
+def sweep_entry(system, rate, psnr, fps=30.0, **extra):
+    e = {"system": system, "target_kbps": rate, "actual_kbps": rate * 0.97, "within_budget": True,
+         "ok": True, "psnr_y_db": psnr, "ssim_y": 0.8 + psnr / 1000, "psnr_face_db": psnr - 3,
+         "gmsd": 0.2 - psnr / 500, "brisque": 40.0, "fps": fps, "landmark_error_iod": 3.0,
+         "iris_error_iod": 6.0, "variant": {"width": 128, "height": 128, "fps": fps}}
+    e.update(extra)
+    return e
+
+
+class RateSweepTest(unittest.TestCase):
+    setUp, tearDown, run_script = ReportTest.setUp, ReportTest.tearDown, ReportTest.run_script
+
+    def sweep_doc(self):
+        doc = synthetic()
+        doc["rate_sweep"] = [sweep_entry(s, r, 20 + i + r / 4, fps=30.0 if s == "facewire" else 7.5)
+                             for i, s in enumerate(make_report.SWEEP_SYSTEMS) for r in (16.0, 2.0, 4.0)]
+        doc["rate_sweep"].append({"system": "libaom", "target_kbps": 8.0, "actual_kbps": 0.0, "ok": False,
+                                  "error": "encoder libaom-av1 not available"})
+        doc["rate_sweep_reference"] = {"brisque": 21.5}
+        return doc
+
+    def test_one_plot_per_measure(self):
+        out, page = self.run_script(self.sweep_doc())
+        for field, _, _ in make_report.SWEEP_MEASURES:
+            name = f"rate_sweep_{field}.png"
+            path = os.path.join(out, name)
+            self.assertTrue(os.path.isfile(path), name)
+            with open(path, "rb") as f:
+                self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n", name)
+            self.assertIn(f'src="{name}"', page)
+        self.assertIn("Rate sweep", page)
+        self.assertIn("failed: encoder libaom-av1 not available", page)
+        self.assertIn("21.5", page)
+
+    def test_points_grouped_and_sorted_by_rate(self):
+        groups = make_report.sweep_points(self.sweep_doc())
+        self.assertEqual([s for s, _ in groups], make_report.SWEEP_SYSTEMS)
+        for _, pts in groups:
+            self.assertEqual([p["target_kbps"] for p in pts], [2.0, 4.0, 16.0])
+
+    def test_missing_measure_skips_its_plot(self):
+        doc = self.sweep_doc()
+        for p in doc["rate_sweep"]:
+            p.pop("brisque", None)
+            p["iris_error_iod"] = None
+        out, page = self.run_script(doc)
+        self.assertFalse(os.path.exists(os.path.join(out, "rate_sweep_brisque.png")))
+        self.assertFalse(os.path.exists(os.path.join(out, "rate_sweep_iris_error_iod.png")))
+        self.assertTrue(os.path.exists(os.path.join(out, "rate_sweep_gmsd.png")))
+
+    def test_no_sweep_no_section(self):
+        out, page = self.run_script(synthetic())
+        self.assertNotIn("Rate sweep", page)
+        self.assertFalse(os.path.exists(os.path.join(out, "rate_sweep_psnr_y_db.png")))
+
+
 if __name__ == "__main__":
     unittest.main()
