@@ -5,6 +5,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "facewire/common/image_codec.h"
 #include "facewire/common/image_header.h"
 #include "facewire/common/log.h"
 #include "facewire/common/quantization.h"
@@ -262,7 +263,8 @@ void ReceiverCore::maybeCreateReconstructor(CoreClock::time_point now)
 	/*
 	 * The image header is read before anything is decoded: a small file
 	 * declaring a huge picture (an image bomb) would otherwise take
-	 * gigabytes. It must be the SESSION's size or smaller, at its shape.
+	 * gigabytes. It must be the SESSION's format, and its size or smaller,
+	 * at its shape; the decoder is then held to that size (decodeImage).
 	 */
 	auto header = common::peekImageHeader(texture_);
 	const auto shapeOk = [&](int w, int h) {
@@ -270,23 +272,29 @@ void ReceiverCore::maybeCreateReconstructor(CoreClock::time_point now)
 		       std::abs(static_cast<double>(w) * params_.height - static_cast<double>(h) * params_.width) <=
 			       0.02 * static_cast<double>(params_.width) * params_.height;
 	};
-	if (!header || !shapeOk(static_cast<int>(header->width), static_cast<int>(header->height))) {
+	const bool codecOk = header && static_cast<uint8_t>(header->codec) == static_cast<uint8_t>(params_.textureCodec);
+	if (!header || !codecOk || !shapeOk(static_cast<int>(header->width), static_cast<int>(header->height))) {
 		++texturesRefused_;
-		FW_LOG(Proto, warn, "base texture refused before decoding: {}", header
-			? fmt::format("it declares {}x{}, not {}x{} or a smaller picture of its shape", header->width,
-				      header->height, params_.width, params_.height)
-			: std::string("not a JPEG, PNG or WebP header"));
+		FW_LOG(Proto, warn, "base texture refused before decoding: {}", !header
+			? fmt::format("not a JPEG, PNG, WebP or AVIF header ({})", common::toString(header.error()))
+			: !codecOk ? fmt::format("a {} file, the SESSION says codec {}", common::toString(header->codec),
+						 static_cast<int>(params_.textureCodec))
+			: fmt::format("it declares {}x{}, not {}x{} or a smaller picture of its shape", header->width,
+				      header->height, params_.width, params_.height));
 		texture_.clear();
 		return;
 	}
-	cv::Mat base = cv::imdecode(texture_, cv::IMREAD_COLOR);
-	if (base.empty() || !shapeOk(base.cols, base.rows)) {
+	const common::ImageLimits limits{ params_.width, params_.height,
+					  static_cast<uint64_t>(params_.width) * params_.height };
+	auto decoded = common::decodeImage(texture_, limits);
+	if (!decoded || !shapeOk(decoded->bgr.cols, decoded->bgr.rows)) {
 		++texturesRefused_;
-		FW_LOG(Proto, warn, "base texture does not decode to {}x{} or a smaller picture of its shape",
-		       params_.width, params_.height);
+		FW_LOG(Proto, warn, "base texture does not decode to {}x{} or a smaller picture of its shape: {}",
+		       params_.width, params_.height, decoded ? "another size" : common::toString(decoded.error()));
 		texture_.clear();
 		return;
 	}
+	cv::Mat base = decoded->bgr;
 	if (base.cols != params_.width || base.rows != params_.height) {
 		/* A thin link's texture may be smaller, at the frame's aspect ratio (docs/protocol.md): scale it up. */
 		cv::Mat full;

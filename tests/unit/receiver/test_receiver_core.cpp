@@ -2,8 +2,12 @@
 /* ReceiverCore against a real SenderSession, in one process: sinks kept, bombs refused, bursts bounded. */
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
+
 #include <opencv2/imgcodecs.hpp>
 
+#include "facewire/common/image_codec.h"
 #include "facewire/common/quantization.h"
 #include "facewire/protocol/keyframe_coding.h"
 #include "facewire/protocol/sender_session.h"
@@ -54,19 +58,32 @@ std::vector<uint8_t> jpeg(cv::Size size)
 	return bytes;
 }
 
-proto::SessionParams params(uint16_t w, uint16_t h)
+std::vector<uint8_t> encoded(cv::Size size, common::ImageCodec codec)
+{
+	common::ImageEncodeOptions o;
+	o.codec = codec;
+	o.quality = 60;
+	o.avifSpeed = 10;
+	auto r = common::encodeImage(test::syntheticTexture(size), o);
+	EXPECT_TRUE(r.ok());
+	return r ? *r : std::vector<uint8_t>{};
+}
+
+proto::SessionParams params(uint16_t w, uint16_t h, proto::TextureCodec codec = proto::TextureCodec::Jpeg)
 {
 	proto::SessionParams p;
 	p.width = w;
 	p.height = h;
 	p.frameRateNum = 30;
 	p.frameRateDen = 1;
+	p.textureCodec = codec;
 	return p;
 }
 
 /* A sender streaming the clip face, nodding, and a core receiving it over a 1 ms link. */
 struct Pair {
-	explicit Pair(std::vector<uint8_t> texture, uint32_t id = 0x5e55, cv::Size size = { 512, 512 })
+	explicit Pair(std::vector<uint8_t> texture, uint32_t id = 0x5e55, cv::Size size = { 512, 512 },
+		      proto::TextureCodec codec = proto::TextureCodec::Jpeg)
 		: sender(senderConfig(id))
 	{
 		receiver::ReceiverCoreConfig cc;
@@ -74,7 +91,7 @@ struct Pair {
 		std::vector<std::unique_ptr<receiver::FrameSink>> sinks;
 		sinks.push_back(std::make_unique<CountingSink>(log));
 		core = std::make_unique<receiver::ReceiverCore>(cc, std::move(sinks), t0);
-		EXPECT_TRUE(sender.start(params(static_cast<uint16_t>(size.width), static_cast<uint16_t>(size.height)),
+		EXPECT_TRUE(sender.start(params(static_cast<uint16_t>(size.width), static_cast<uint16_t>(size.height), codec),
 					 std::move(texture), 0us).ok());
 	}
 
@@ -191,6 +208,46 @@ TEST(ReceiverCore, AnImageBombTextureIsRefusedBeforeDecoding)
 			break;
 		}
 	Pair p(bomb, 0x5e55, { 64, 64 });
+	p.run(0us, 1s);
+	EXPECT_EQ(p.core->texturesRefused(), 1u);
+	EXPECT_EQ(p.core->statsJson()["frames"]["reconstructed"].get<int>(), 0);
+}
+
+TEST(ReceiverCore, AvifAndWebpTexturesRender)
+{
+	for (const auto &[image, wire] : { std::pair{ common::ImageCodec::Avif, proto::TextureCodec::Avif },
+					   std::pair{ common::ImageCodec::WebP, proto::TextureCodec::Webp } }) {
+		SCOPED_TRACE(common::toString(image));
+		/* A thin link's texture: a quarter of the frame's size, scaled up by the receiver. */
+		Pair p(encoded({ 128, 128 }, image), 0x5e55, { 512, 512 }, wire);
+		p.run(0us, 1500ms);
+		EXPECT_EQ(p.core->texturesRefused(), 0u);
+		EXPECT_GT(p.log.frames.size(), 10u);
+		ASSERT_FALSE(p.log.opens.empty());
+		EXPECT_EQ(p.log.opens.front(), cv::Size(512, 512));
+	}
+}
+
+TEST(ReceiverCore, ATextureOfAnotherFormatThanItsSessionSaysIsRefused)
+{
+	/* An AVIF file under a SESSION that says JPEG: refused before any decoder sees it. */
+	Pair p(encoded({ 64, 64 }, common::ImageCodec::Avif), 0x5e55, { 64, 64 }, proto::TextureCodec::Jpeg);
+	p.run(0us, 1s);
+	EXPECT_EQ(p.core->texturesRefused(), 1u);
+	EXPECT_EQ(p.core->statsJson()["frames"]["reconstructed"].get<int>(), 0);
+}
+
+TEST(ReceiverCore, AnAvifBombIsRefusedBeforeDecoding)
+{
+	/* A real 64x64 AVIF whose ispe declares 60000 x 60000. */
+	std::vector<uint8_t> bomb = encoded({ 64, 64 }, common::ImageCodec::Avif);
+	const std::string ispe = "ispe";
+	const auto at = std::search(bomb.begin(), bomb.end(), ispe.begin(), ispe.end());
+	ASSERT_NE(at, bomb.end());
+	/* After the type: version and flags(4), width(4), height(4). */
+	for (std::size_t k : { 4u, 8u })
+		std::copy_n(std::array<uint8_t, 4>{ 0, 0, 0xea, 0x60 }.begin(), 4, at + 4 + static_cast<std::ptrdiff_t>(k));
+	Pair p(bomb, 0x5e55, { 64, 64 }, proto::TextureCodec::Avif);
 	p.run(0us, 1s);
 	EXPECT_EQ(p.core->texturesRefused(), 1u);
 	EXPECT_EQ(p.core->statsJson()["frames"]["reconstructed"].get<int>(), 0);
