@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* encodeTexture: JPEG quality and size ladder against a byte budget. */
+/* encodeTexture: quality and size ladder against a byte budget, JPEG (the old API) or any format, best by PSNR. */
 #include "facewire/sender/texture_encoder.h"
 
 #include <algorithm>
@@ -9,6 +9,8 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "facewire/common/image_metrics.h"
 
 namespace facewire::sender {
 
@@ -76,6 +78,221 @@ EncodedTexture encodeTexture(const cv::Mat &bgr, int quality, std::size_t budget
 		return best;
 	}
 	return encodeAt(bgr, kScales[std::size(kScales) - 1], std::min(quality, kLastResortQuality));
+}
+
+} /* namespace facewire::sender */
+
+/* ---- Any format ---- */
+
+namespace facewire::sender {
+
+namespace {
+
+/*
+ * The lowest quality a search goes to, per codec, before it tries a
+ * smaller size instead. JPEG as above; AVIF and WebP degrade more gently
+ * (blur, not blocks), so they may go lower before a smaller picture wins.
+ */
+int qualityFloor(common::ImageCodec codec)
+{
+	switch (codec) {
+	case common::ImageCodec::Avif:
+		return 10; /* quantizer 57 */
+	case common::ImageCodec::WebP:
+		return 10;
+	default:
+		return kLowestGoodQuality;
+	}
+}
+
+/* Sizes compared by PSNR once one fits at the floor: that one and the next smaller ones. */
+constexpr std::size_t kScalesCompared = 3;
+
+cv::Size scaled(cv::Size s, double scale)
+{
+	if (scale >= 1.0)
+		return s;
+	return { std::max(16, static_cast<int>(std::lround(s.width * scale))),
+		 std::max(16, static_cast<int>(std::lround(s.height * scale))) };
+}
+
+struct Search {
+	const cv::Mat &bgr;
+	const TextureEncoderConfig &config;
+	common::ImageCodec codec;
+	cv::Rect region;
+	int encodes = 0;
+
+	std::optional<TextureImage> encode(const cv::Mat &img, int quality)
+	{
+		common::ImageEncodeOptions o;
+		o.codec = codec;
+		o.quality = quality;
+		o.avifEncoder = config.avifEncoder;
+		o.avifSpeed = config.avifSpeed;
+		++encodes;
+		auto r = common::encodeImage(img, o);
+		if (!r)
+			return std::nullopt;
+		TextureImage t;
+		t.codec = codec;
+		t.bytes = std::move(*r);
+		t.quality = quality;
+		t.size = img.size();
+		return t;
+	}
+
+	/* PSNR over the region after decoding and scaling up as the receiver does. */
+	double score(const TextureImage &t) const
+	{
+		auto d = common::decodeImage(t.bytes, { static_cast<uint32_t>(t.size.width), static_cast<uint32_t>(t.size.height),
+							static_cast<uint64_t>(t.size.area()) });
+		if (!d)
+			return 0.0;
+		cv::Mat up = d->bgr;
+		if (up.size() != bgr.size())
+			cv::resize(d->bgr, up, bgr.size(), 0, 0, cv::INTER_CUBIC);
+		return common::psnr(bgr(region), up(region));
+	}
+
+	/* The best quality in [floor, top] that fits, or nothing if the floor does not. */
+	std::optional<TextureImage> bestFitting(const cv::Mat &img, int floor, int top, std::size_t budget)
+	{
+		auto low = encode(img, floor);
+		if (!low || low->bytes.size() > budget)
+			return std::nullopt;
+		TextureImage best = std::move(*low);
+		int lo = floor, hi = top;
+		while (lo < hi) {
+			const int mid = (lo + hi + 1) / 2;
+			auto e = encode(img, mid);
+			if (e && e->bytes.size() <= budget) {
+				best = std::move(*e);
+				lo = mid;
+			} else {
+				hi = mid - 1;
+			}
+		}
+		return best;
+	}
+};
+
+std::optional<TextureImage> searchIn(const cv::Mat &bgr, const TextureEncoderConfig &config, common::ImageCodec codec)
+{
+	const cv::Rect frame(0, 0, bgr.cols, bgr.rows);
+	Search s{ bgr, config, codec, config.scoreRegion ? (*config.scoreRegion & frame) : frame };
+	if (s.region.empty())
+		s.region = frame;
+	auto full = s.encode(bgr, config.quality);
+	if (!full)
+		return std::nullopt; /* this codec cannot encode here: the caller tries the next */
+	if (config.budgetBytes == 0 || full->bytes.size() <= config.budgetBytes) {
+		full->encodes = s.encodes;
+		return full;
+	}
+	const int floor = std::min(config.quality, qualityFloor(codec));
+	std::optional<TextureImage> best;
+	std::size_t compared = 0;
+	for (double scale : kScales) {
+		if (compared == kScalesCompared)
+			break;
+		cv::Mat img = bgr;
+		if (scale < 1.0)
+			cv::resize(bgr, img, scaled(bgr.size(), scale), 0, 0, cv::INTER_AREA);
+		/* At full size the quality asked for is already known not to fit. */
+		auto fit = s.bestFitting(img, floor, scale == 1.0 ? config.quality - 1 : config.quality, config.budgetBytes);
+		if (!fit) {
+			if (compared > 0)
+				++compared; /* a smaller size never fits where a larger one did not; keep counting */
+			continue;
+		}
+		++compared;
+		fit->psnr = s.score(*fit);
+		if (!best || fit->psnr > best->psnr)
+			best = std::move(fit);
+	}
+	if (!best) {
+		cv::Mat img;
+		cv::resize(bgr, img, scaled(bgr.size(), kScales[std::size(kScales) - 1]), 0, 0, cv::INTER_AREA);
+		best = s.encode(img, 0);
+		if (!best)
+			return std::nullopt;
+		best->psnr = s.score(*best);
+	}
+	best->encodes = s.encodes;
+	return best;
+}
+
+} /* namespace */
+
+std::optional<TextureFormat> parseTextureFormat(std::string_view name)
+{
+	if (name == "auto")
+		return TextureFormat::Auto;
+	if (name == "avif")
+		return TextureFormat::Avif;
+	if (name == "webp")
+		return TextureFormat::Webp;
+	if (name == "jpeg")
+		return TextureFormat::Jpeg;
+	return std::nullopt;
+}
+
+const char *toString(TextureFormat format)
+{
+	switch (format) {
+	case TextureFormat::Auto:
+		return "auto";
+	case TextureFormat::Avif:
+		return "avif";
+	case TextureFormat::Webp:
+		return "webp";
+	case TextureFormat::Jpeg:
+		return "jpeg";
+	}
+	return "unknown";
+}
+
+common::ImageCodec resolveTextureFormat(TextureFormat format)
+{
+	switch (format) {
+	case TextureFormat::Avif:
+		return common::ImageCodec::Avif;
+	case TextureFormat::Webp:
+		return common::ImageCodec::WebP;
+	case TextureFormat::Jpeg:
+		return common::ImageCodec::Jpeg;
+	case TextureFormat::Auto:
+		break;
+	}
+	return common::avifEncoderAvailable(common::AvifEncoder::Aom) ? common::ImageCodec::Avif : common::ImageCodec::WebP;
+}
+
+protocol::TextureCodec wireCodec(common::ImageCodec codec)
+{
+	static_assert(static_cast<int>(common::ImageCodec::Jpeg) == static_cast<int>(protocol::TextureCodec::Jpeg));
+	static_assert(static_cast<int>(common::ImageCodec::Png) == static_cast<int>(protocol::TextureCodec::Png));
+	static_assert(static_cast<int>(common::ImageCodec::WebP) == static_cast<int>(protocol::TextureCodec::Webp));
+	static_assert(static_cast<int>(common::ImageCodec::Avif) == static_cast<int>(protocol::TextureCodec::Avif));
+	return static_cast<protocol::TextureCodec>(codec);
+}
+
+TextureImage encodeTexture(const cv::Mat &bgr, const TextureEncoderConfig &config)
+{
+	TextureEncoderConfig c = config;
+	c.quality = std::clamp(c.quality, 1, 100);
+	/* The format asked for, then the ones after it; JPEG always encodes. */
+	constexpr common::ImageCodec order[] = { common::ImageCodec::Avif, common::ImageCodec::WebP, common::ImageCodec::Jpeg };
+	const common::ImageCodec first = resolveTextureFormat(c.format);
+	bool started = false;
+	for (common::ImageCodec codec : order) {
+		started = started || codec == first;
+		if (!started)
+			continue;
+		if (auto t = searchIn(bgr, c, codec))
+			return std::move(*t);
+	}
+	return {};
 }
 
 } /* namespace facewire::sender */

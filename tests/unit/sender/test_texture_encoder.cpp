@@ -5,6 +5,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "facewire/common/image_codec.h"
+#include "facewire/common/image_metrics.h"
 #include "facewire/sender/texture_encoder.h"
 
 using namespace facewire::sender;
@@ -66,4 +68,115 @@ TEST(TextureEncoder, FitsShrinkingBudgetsWithSmallerPictures)
 	const EncodedTexture tiny = encodeTexture(img, 85, 10);
 	EXPECT_EQ(tiny.size, cv::Size(128, 128));
 	EXPECT_FALSE(tiny.jpeg.empty());
+}
+
+/* ---- Any format ---- */
+
+namespace {
+
+using facewire::common::ImageCodec;
+
+/* The PSNR a receiver would see over `region`: decode, scale up bicubic, compare. */
+double receivedPsnr(const cv::Mat &frame, const TextureImage &t, cv::Rect region)
+{
+	auto d = facewire::common::decodeImage(t.bytes, {});
+	EXPECT_TRUE(d.ok());
+	if (!d)
+		return 0;
+	cv::Mat up = d->bgr;
+	if (up.size() != frame.size())
+		cv::resize(d->bgr, up, frame.size(), 0, 0, cv::INTER_CUBIC);
+	return facewire::common::psnr(frame(region), up(region));
+}
+
+} /* namespace */
+
+TEST(TextureEncoder, FormatNames)
+{
+	for (TextureFormat f : { TextureFormat::Auto, TextureFormat::Avif, TextureFormat::Webp, TextureFormat::Jpeg })
+		EXPECT_EQ(parseTextureFormat(toString(f)), f);
+	EXPECT_FALSE(parseTextureFormat("png").has_value());
+	EXPECT_FALSE(parseTextureFormat("AVIF").has_value());
+	/* Debian's libavif encodes with aom: auto is AVIF here. */
+	EXPECT_EQ(resolveTextureFormat(TextureFormat::Auto), ImageCodec::Avif);
+	EXPECT_EQ(resolveTextureFormat(TextureFormat::Webp), ImageCodec::WebP);
+	EXPECT_EQ(wireCodec(ImageCodec::Avif), facewire::protocol::TextureCodec::Avif);
+	EXPECT_EQ(wireCodec(ImageCodec::Jpeg), facewire::protocol::TextureCodec::Jpeg);
+}
+
+TEST(TextureEncoder, NoBudgetIsTheFrameAtTheQualityAsked)
+{
+	const cv::Mat img = busyFrame();
+	for (TextureFormat f : { TextureFormat::Avif, TextureFormat::Webp, TextureFormat::Jpeg }) {
+		SCOPED_TRACE(toString(f));
+		TextureEncoderConfig c;
+		c.format = f;
+		c.quality = 70;
+		c.avifSpeed = 10;
+		const TextureImage t = encodeTexture(img, c);
+		EXPECT_EQ(t.codec, resolveTextureFormat(f));
+		EXPECT_EQ(t.size, img.size());
+		EXPECT_EQ(t.quality, 70);
+		EXPECT_EQ(t.encodes, 1);
+		const auto header = facewire::common::peekImageHeader(t.bytes);
+		ASSERT_TRUE(header.ok());
+		EXPECT_EQ(header->codec, t.codec);
+	}
+	/* The JPEG is byte for byte what OpenCV makes (the old API's picture). */
+	TextureEncoderConfig c;
+	c.format = TextureFormat::Jpeg;
+	EXPECT_EQ(encodeTexture(img, c).bytes, encodeTexture(img, 85, 0).jpeg);
+}
+
+TEST(TextureEncoder, EveryFormatFitsThinLinkBudgets)
+{
+	const cv::Mat img = busyFrame();
+	const cv::Rect face(160, 120, 200, 240);
+	for (TextureFormat f : { TextureFormat::Avif, TextureFormat::Webp, TextureFormat::Jpeg }) {
+		double last = 0;
+		for (std::size_t budget : { 2000u, 4000u, 8000u }) {
+			SCOPED_TRACE(testing::Message() << toString(f) << " " << budget);
+			TextureEncoderConfig c;
+			c.format = f;
+			c.budgetBytes = budget;
+			c.scoreRegion = face;
+			c.avifSpeed = 10;
+			const TextureImage t = encodeTexture(img, c);
+			EXPECT_EQ(t.codec, resolveTextureFormat(f));
+			EXPECT_LE(t.bytes.size(), budget);
+			EXPECT_EQ(t.size.width * img.rows, t.size.height * img.cols) << "the frame's shape";
+			EXPECT_LE(t.size.width, img.cols);
+			/* The PSNR it reports is the one a receiver gets over the region. */
+			EXPECT_NEAR(t.psnr, receivedPsnr(img, t, face), 1e-9);
+			/* More bytes never give a worse picture. */
+			EXPECT_GE(t.psnr, last);
+			last = t.psnr;
+		}
+	}
+}
+
+TEST(TextureEncoder, AnyFormatBudgetNothingFits)
+{
+	TextureEncoderConfig c;
+	c.format = TextureFormat::Avif;
+	c.budgetBytes = 10;
+	c.avifSpeed = 10;
+	const TextureImage t = encodeTexture(busyFrame(), c);
+	EXPECT_EQ(t.size, cv::Size(128, 128));
+	EXPECT_EQ(t.quality, 0);
+	EXPECT_FALSE(t.bytes.empty());
+}
+
+TEST(TextureEncoder, AvifBeatsJpegAtFourKilobytes)
+{
+	/* The reason for the format: at the same bytes AVIF keeps more of the picture (docs/texture-coding.md). */
+	const cv::Mat img = busyFrame();
+	TextureEncoderConfig c;
+	c.budgetBytes = 4000;
+	c.avifSpeed = 10;
+	c.format = TextureFormat::Avif;
+	const double avif = encodeTexture(img, c).psnr;
+	c.format = TextureFormat::Jpeg;
+	const double jpeg = encodeTexture(img, c).psnr;
+	EXPECT_GT(avif, jpeg);
 }
