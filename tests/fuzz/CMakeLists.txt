@@ -5,6 +5,7 @@
 file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 # What each target links; the wire format alone unless named here.
 set(fuzz_image_header_libs facewire_common)
+set(fuzz_texture_decode_libs facewire_common)
 set(fuzz_receiver_core_libs facewire_receiver)
 foreach(src ${sources})
   get_filename_component(name ${src} NAME_WE)
