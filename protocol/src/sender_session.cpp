@@ -264,7 +264,9 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 	/* SESSION first: nothing else means anything to a receiver without it. */
 	if (now >= nextSession_ && trySend(out, Message{ params_ }, std::nullopt, Lane::Priority, now) == SendVerdict::Sent) {
 		lastSession_ = now;
-		nextSession_ = now + (stats_.handshakenPeers > 0 ? config_.sessionRepeatHandshaken : config_.sessionRepeat);
+		/* Known destination: only its answering counts (a stranger's handshake says nothing of it). */
+		const bool answered = destination_ ? destinationAnswers() : stats_.handshakenPeers > 0;
+		nextSession_ = now + (answered ? config_.sessionRepeatHandshaken : config_.sessionRepeat);
 	}
 
 	while (!keyframes_.empty()) {
@@ -341,6 +343,11 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 			break;
 	}
 
+	if (!passIndex_ && now >= nextPass_ && stats_.texturePasses > 0 && destinationAnswers()) {
+		/* A repeat nobody needs: the destination would have asked. Look again after another interval. */
+		stats_.textureRepeatsSkipped++;
+		nextPass_ = config_.textureRepeat.count() > 0 ? now + config_.textureRepeat : kNever;
+	}
 	if (!passIndex_ && now >= nextPass_) {
 		passIndex_ = 0;
 		/*
@@ -363,8 +370,8 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 
 	const bool silent = config_.heartbeatInterval.count() > 0 && now - lastSent_ >= config_.heartbeatInterval;
 	const bool clockDue = clockTime_ != 0 && config_.clockReportInterval.count() > 0 &&
-			      (now - lastClockReport_ >= config_.clockReportInterval ||
-			       (clockSlipped_ && now - lastClockReport_ >= config_.clockSlipInterval));
+			      (now - lastClockReport_ >= clockInterval() ||
+			       (clockSlipped_ && now - lastClockReport_ >= slipInterval()));
 	if ((silent || clockDue) && trySend(out, Message{ heartbeat() }, std::nullopt, Lane::Priority, now) == SendVerdict::Sent &&
 	    clockTime_ != 0) {
 		lastClockReport_ = now;
@@ -394,7 +401,7 @@ SessionTime SenderSession::nextWakeup() const
 	if (config_.heartbeatInterval.count() > 0)
 		t = std::min(t, lastSent_ + config_.heartbeatInterval);
 	if (clockTime_ != 0 && config_.clockReportInterval.count() > 0)
-		t = std::min(t, lastClockReport_ + (clockSlipped_ ? config_.clockSlipInterval : config_.clockReportInterval));
+		t = std::min(t, lastClockReport_ + (clockSlipped_ ? slipInterval() : clockInterval()));
 	t = std::min(t, nextPass_);
 	/* Blocked by the rate: when tokens have come back or the window moved on. */
 	SessionTime rateWake = refilled_ + std::chrono::milliseconds(5);
@@ -447,6 +454,30 @@ void SenderSession::onLossReport(PeerId id, Peer &p, const Heartbeat &h, Session
 	p.lastLost = h.lost;
 	p.echoedAtReport = echoed;
 	adaptRedundancy(now);
+}
+
+bool SenderSession::destinationAnswers() const
+{
+	if (config_.groupDestination || !destination_)
+		return false;
+	const auto it = peers_.find(*destination_);
+	return it != peers_.end() && it->second.handshaken;
+}
+
+SessionTime SenderSession::clockInterval() const
+{
+	return destinationAnswers() ? std::max(config_.clockReportInterval, config_.clockReportIntervalAnswered)
+				    : config_.clockReportInterval;
+}
+
+/*
+ * A source that keeps slipping (a machine that cannot keep up) would send
+ * a report every clockSlipInterval for as long as it does: an answering
+ * destination gets them at most three per clockInterval.
+ */
+SessionTime SenderSession::slipInterval() const
+{
+	return destinationAnswers() ? std::max(config_.clockSlipInterval, clockInterval() / 3) : config_.clockSlipInterval;
 }
 
 /*

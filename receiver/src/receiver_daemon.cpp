@@ -10,6 +10,7 @@
 #include <asio.hpp>
 #include <nlohmann/json.hpp>
 
+#include "facewire/common/atomic_file.h"
 #include "facewire/common/log.h"
 #include "facewire/common/log_rate_limiter.h"
 #include "facewire/protocol/key_file.h"
@@ -49,6 +50,7 @@ private:
 	void tick();
 	void scheduleTick();
 	void scheduleStats();
+	void writeStatsFile();
 	void schedulePublish();
 	void stop(int code);
 
@@ -61,6 +63,8 @@ private:
 
 	asio::steady_timer tickTimer_;
 	asio::steady_timer statsTimer_;
+	common::LogRateLimiter statsErrorLog_;
+	Clock::time_point startedAt_ = Clock::now();
 	asio::steady_timer publishTimer_;
 	asio::signal_set signals_;
 	bool stopped_ = false;
@@ -205,6 +209,20 @@ void ReceiverDaemon::scheduleTick()
 	});
 }
 
+void ReceiverDaemon::writeStatsFile()
+{
+	if (config_.statsJson.empty())
+		return;
+	nlohmann::json j = core_->statsJson();
+	/* When it was written, on the daemon's own clock: snapshots of a long call are compared by it. */
+	j["elapsed_s"] = std::chrono::duration<double>(Clock::now() - startedAt_).count();
+	if (!common::writeFileAtomically(config_.statsJson, j.dump(2) + "\n")) {
+		uint64_t held = 0;
+		if (statsErrorLog_.allow(Clock::now(), held))
+			FW_LOG(Net, warn, "--stats-json {}: cannot write it", config_.statsJson);
+	}
+}
+
 void ReceiverDaemon::scheduleStats()
 {
 	if (config_.statsIntervalSeconds <= 0)
@@ -214,6 +232,8 @@ void ReceiverDaemon::scheduleStats()
 		if (ec || stopped_)
 			return;
 		core_->logStatsLine(Clock::now());
+		/* The file too, for whoever watches a long call (it is also written at the end). */
+		writeStatsFile();
 		scheduleStats();
 	});
 }
@@ -256,8 +276,7 @@ int ReceiverDaemon::run()
 	scheduleStats();
 	schedulePublish();
 	io_.run();
-	if (!config_.statsJson.empty())
-		std::ofstream(config_.statsJson) << core_->statsJson().dump(2) << "\n";
+	writeStatsFile();
 	return exitCode_;
 }
 

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "facewire/common/atomic_file.h"
 #include "facewire/common/log.h"
 #include "facewire/common/log_rate_limiter.h"
 #include "facewire/common/quantization.h"
@@ -102,6 +103,7 @@ private:
 	int64_t lastFrames_ = 0, lastKeyframes_ = 0;
 	Clock::time_point lastStatsAt_ = Clock::now();
 	common::LogRateLimiter dropLog_;
+	common::LogRateLimiter statsErrorLog_;
 	int64_t frameIndex_ = 0;
 	Clock::time_point nextFrameAt_;
 	int64_t facesMissing_ = 0;
@@ -181,7 +183,7 @@ int SenderDaemon::setUp()
 	 * receivers without a way back, who only have the repeats.
 	 */
 	if (dest->kind != transport::TransportKind::UdpMulticast)
-		sessionConfig_.sessionRepeatHandshaken = std::chrono::seconds(5);
+		sessionConfig_.sessionRepeatHandshaken = std::chrono::seconds(30);
 	sessionConfig_.maxKbps = config_.maxKbps;
 	sessionConfig_.ipHeaderSize = dest->isV6() ? transport::kUdpIpv6Overhead : transport::kUdpIpv4Overhead;
 	/* Sealing adds 12 bytes: keep every sealed fragment within the 1200-byte datagram. */
@@ -497,6 +499,8 @@ void SenderDaemon::writeStats()
 	const auto &s = session_->stats();
 	nlohmann::json j;
 	j["session_id"] = fmt::format("{:08x}", sessionConfig_.sessionId);
+	/* When it was written, on the daemon's own clock: snapshots of a long call are compared by it. */
+	j["elapsed_s"] = std::chrono::duration<double>(Clock::now() - start_).count();
 	j["frames"] = frameIndex_;
 	j["last_frame"] = lastAnalysed_ ? nlohmann::json(*lastAnalysed_) : nlohmann::json(nullptr);
 	/* A camera's frames that analysis was too slow for (the newest one always wins). */
@@ -525,12 +529,17 @@ void SenderDaemon::writeStats()
 	j["repairs_capped"] = s.repairsCapped;
 	j["keyframes_dropped"] = s.keyframesDropped;
 	j["texture_passes"] = s.texturePasses;
+	j["texture_repeats_skipped"] = s.textureRepeatsSkipped;
 	j["max_keyframe_delay_ms"] = static_cast<double>(s.maxKeyframeDelay.count()) / 1000.0;
 	j["secure_open_errors"] = openErrors_;
 	j["link"] = { { "datagrams_sent", link_->counters().datagramsSent },
 		      { "wire_bytes_sent", link_->counters().wireBytesSent },
 		      { "send_errors", link_->counters().sendErrors } };
-	std::ofstream(config_.statsJson) << j.dump(2) << "\n";
+	if (!common::writeFileAtomically(config_.statsJson, j.dump(2) + "\n")) {
+		uint64_t held = 0;
+		if (statsErrorLog_.allow(Clock::now(), held))
+			FW_LOG(Net, warn, "--stats-json {}: cannot write it", config_.statsJson);
+	}
 }
 
 void SenderDaemon::scheduleStats()
@@ -556,6 +565,8 @@ void SenderDaemon::scheduleStats()
 		lastFrames_ = frameIndex_;
 		lastKeyframes_ = keyframes_;
 		lastStatsAt_ = t;
+		/* The file too, for whoever watches a long call (it is also written at the end). */
+		writeStats();
 		scheduleStats();
 	});
 }

@@ -586,6 +586,59 @@ TEST(SessionLink, StrangersAskingForTokensDoNotDelayTheReceiver)
 	EXPECT_GT(*unknown.handshaken, 5s) << "the strangers did not come first: the case above tests nothing";
 }
 
+/*
+ * A long call's steady state: once the destination answers (handshaken,
+ * it asks for what it lacks) the texture is not sent again and the clock
+ * goes out less often. A destination that never answers (no return path),
+ * an unknown destination and a group keep the repeats.
+ */
+TEST(SessionLink, RepeatsStopWhileTheDestinationAnswers)
+{
+	struct Case {
+		bool destinationKnown, returnPath, group;
+		bool repeats;
+	};
+	for (const Case k : { Case{ true, true, false, false }, Case{ true, false, false, true },
+			      Case{ false, true, false, true }, Case{ true, true, true, true } }) {
+		SCOPED_TRACE(::testing::Message() << "destination known " << k.destinationKnown << ", return path "
+						  << k.returnPath << ", group " << k.group);
+		SenderConfig c = senderConfig(0xada5);
+		c.textureRepeat = 2s;
+		c.groupDestination = k.group;
+		c.clockReportInterval = 1s;
+		c.clockReportIntervalAnswered = 4s;
+		ReceiverConfig rc;
+		rc.returnPath = k.returnPath;
+		Link link(c, rc, {}, {}, 51);
+		ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 52), 0us).ok());
+		if (k.destinationKnown)
+			link.sender.setDestination(kReceiver);
+		std::size_t clocksBefore = 0;
+		for (SessionTime t = 0us; t < 20s; t += 1ms) {
+			if ((t.count() / 1000) % 100 == 0) {
+				ASSERT_TRUE(link.sender.pushKeyframe(makeRecord(link.nextFrame, link.rng), t).ok());
+				link.sender.setCaptureClock(link.nextFrame, 1'000'000'000 + uint64_t(t.count()));
+				link.nextFrame += 3;
+			}
+			link.step(t);
+			if (t == 8s)
+				clocksBefore = link.clocks.size();
+		}
+		EXPECT_FALSE(link.texture.empty());
+		const SenderStats &s = link.sender.stats();
+		if (k.repeats) {
+			EXPECT_GE(s.texturePasses, 5u);
+			EXPECT_EQ(s.textureRepeatsSkipped, 0u);
+		} else {
+			EXPECT_EQ(s.texturePasses, 1u);
+			EXPECT_GE(s.textureRepeatsSkipped, 5u);
+			/* 12 s at one report each 4 s, not each 1 s. */
+			EXPECT_LE(link.clocks.size() - clocksBefore, 4u);
+			EXPECT_GE(link.clocks.size() - clocksBefore, 2u);
+		}
+	}
+}
+
 TEST(SessionLink, NextWakeupIsAheadAfterEveryPoll)
 {
 	/* A slow texture keeps both sides busy for seconds: their daemons must sleep, not spin. */

@@ -57,7 +57,11 @@ struct SenderConfig {
 	SessionTime sessionRepeatHandshaken = std::chrono::seconds(1);
 	/* The least gap between two SESSIONs however they are asked for. */
 	SessionTime minSessionGap = std::chrono::milliseconds(200);
-	/* The whole texture again this long after the last pass ended; 0 = never (return path). */
+	/*
+	 * The whole texture again this long after the last pass ended; 0 =
+	 * never. Skipped while the destination answers (a unicast destination
+	 * that is handshaken asks for what it lacks), never for a group.
+	 */
 	SessionTime textureRepeat = std::chrono::seconds(10);
 	/* Link rate, UDP/IP headers included; 0 = unlimited. */
 	double maxKbps = 0;
@@ -71,6 +75,12 @@ struct SenderConfig {
 	SessionTime heartbeatInterval = std::chrono::seconds(1);
 	/* A HEARTBEAT with the capture clock to the stream destination at least this often; 0 = never. */
 	SessionTime clockReportInterval = std::chrono::seconds(5);
+	/*
+	 * ... and this often while the destination answers: it has proved its
+	 * freshness by the challenge, so the clock is only for its latency
+	 * figures and the slips (which still go at clockSlipInterval).
+	 */
+	SessionTime clockReportIntervalAnswered = std::chrono::seconds(15);
 	SessionTime clockSlipInterval = std::chrono::seconds(1);
 	std::size_t maxPeers = 32;
 	SessionTime peerTimeout = std::chrono::seconds(10);
@@ -118,6 +128,7 @@ struct SenderStats {
 	uint64_t keyframesDropped = 0;	/* queue overflow under the rate limit */
 	uint64_t keyframesSent = 0;
 	uint64_t texturePasses = 0;	/* complete passes to the stream destination */
+	uint64_t textureRepeatsSkipped = 0;	/* repeat passes not sent: the destination answers */
 	SessionTime maxKeyframeDelay{ 0 };	/* longest time a keyframe waited for the rate limit */
 	unsigned redundancy = 0;		/* records per KEYFRAME datagram now */
 	uint64_t redundancyChanges = 0;
@@ -234,6 +245,10 @@ private:
 			    SessionTime now);
 	bool echoValid(uint32_t echo) const;
 	std::vector<PeerId> challengeOrder(SessionTime now) const;
+	/* A unicast destination that is handshaken: it asks for what it lacks. */
+	bool destinationAnswers() const;
+	SessionTime clockInterval() const;
+	SessionTime slipInterval() const;
 	Peer *peer(PeerId id, SessionTime now);
 	void expirePeers(SessionTime now);
 	void queueRepair(Peer &p, uint16_t index, SessionTime now);
