@@ -30,7 +30,9 @@ bool disjoint(float lo, float hi)
 
 float pointError(const Point &shown, const Point &ref)
 {
-	return std::hypot(shown.x - ref.x, shown.y - ref.y);
+	/* Pixel-scale values cannot overflow, so the plain root (hypot is several times slower). */
+	const float dx = shown.x - ref.x, dy = shown.y - ref.y;
+	return std::sqrt(dx * dx + dy * dy);
 }
 
 } /* namespace */
@@ -124,21 +126,26 @@ bool ErrorBoundedSelector::decide(std::size_t last, bool onlyIfKept, std::vector
 	/* The furthest frame that keeps the bound; failing that, the least worst excess (furthest on ties). */
 	std::size_t chosen = 0;
 	float best = kInf;
-	for (std::size_t end = last; end >= 1; --end) {
-		const float worst = worstExcess(end, std::max(best, 0.0f));
-		if (worst <= 0.0f) {
+	/* First pass: only whether a candidate keeps the bound, rejecting most by their velocity alone. */
+	for (std::size_t end = last; end >= 1 && !chosen; --end) {
+		if (mayKeep(end) && worstExcess(end, 0.0f) <= 0.0f) {
 			chosen = end;
-			best = worst;
-			break;
+			best = 0.0f;
 		}
-		if (worst < best) {
-			best = worst;
-			chosen = end;
+	}
+	if (!chosen && onlyIfKept)
+		return false;
+	/* None does: the least worst excess, furthest on ties. */
+	if (!chosen) {
+		for (std::size_t end = last; end >= 1; --end) {
+			const float worst = worstExcess(end, best);
+			if (worst < best) {
+				best = worst;
+				chosen = end;
+			}
 		}
 	}
 	const bool kept = best <= 0.0f;
-	if (!kept && onlyIfKept)
-		return false;
 	if (!kept) {
 		/* Count what the receiver will show over the bound on this segment. */
 		const Entry &a = window_[0];
@@ -164,6 +171,9 @@ bool ErrorBoundedSelector::decide(std::size_t last, bool onlyIfKept, std::vector
 
 void ErrorBoundedSelector::narrow(std::size_t index)
 {
+	if (prefix_.size() < index + 1)
+		prefix_.resize(index + 1);
+	prefix_[index] = prefix_[index - 1];
 	const Entry &a = window_[0];
 	const Entry &k = window_[index];
 	const int64_t d = k.frame - a.frame;
@@ -173,7 +183,7 @@ void ErrorBoundedSelector::narrow(std::size_t index)
 	const float inv = 1.0f / static_cast<float>(d);
 	const float h = k.eps * inv;
 	for (std::size_t p = 0; p < kFeaturePointCount; ++p) {
-		Box &box = boxes_[p];
+		Box &box = prefix_[index][p];
 		const float cx = (k.reference[p].x - a.received[p].x) * inv;
 		const float cy = (k.reference[p].y - a.received[p].y) * inv;
 		box.loX = std::max(box.loX, cx - h);
@@ -187,11 +197,30 @@ void ErrorBoundedSelector::narrow(std::size_t index)
 
 void ErrorBoundedSelector::rebuildBoxes()
 {
-	boxes_.fill({ -kInf, kInf, -kInf, kInf });
+	prefix_.resize(std::max<std::size_t>(window_.size(), 1));
+	prefix_[0].fill({ -kInf, kInf, -kInf, kInf });
 	boxesEmpty_ = false;
 	hopeless_ = false;
 	for (std::size_t i = 1; i < window_.size(); ++i)
 		narrow(i);
+}
+
+bool ErrorBoundedSelector::mayKeep(std::size_t end) const
+{
+	const Entry &a = window_[0];
+	const Entry &b = window_[end];
+	const int64_t d = b.frame - a.frame;
+	if (d <= 0 || end < 2 || end - 1 >= prefix_.size())
+		return true;
+	const float inv = 1.0f / static_cast<float>(d);
+	for (std::size_t p = 0; p < kFeaturePointCount; ++p) {
+		const Box &box = prefix_[end - 1][p];
+		const float vx = (b.received[p].x - a.received[p].x) * inv;
+		const float vy = (b.received[p].y - a.received[p].y) * inv;
+		if (disjoint(box.loX, vx) || disjoint(vx, box.hiX) || disjoint(box.loY, vy) || disjoint(vy, box.hiY))
+			return false;
+	}
+	return true;
 }
 
 } /* namespace facewire::common */

@@ -114,14 +114,22 @@ private:
 	 * when no candidate keeps the bound.
 	 */
 	bool decide(std::size_t last, bool onlyIfKept, std::vector<KeyframeDecision> &out);
-	/* Narrows the velocity boxes by window_[index]; sets boxesEmpty_ once some point's box is empty. */
+	/* prefix_[index] = prefix_[index - 1] narrowed by window_[index]; sets boxesEmpty_ once some point's box is empty. */
 	void narrow(std::size_t index);
 	void rebuildBoxes();
+	/* False when the segment to window_[end] surely breaks the bound (its velocity is outside the boxes). */
+	bool mayKeep(std::size_t end) const;
 
 	ErrorBoundedConfig config_;
 	/* The current keyframe at [0], then the frames after it. */
 	std::deque<Entry> window_;
-	std::array<Box, kFeaturePointCount> boxes_{};
+	/*
+	 * prefix_[i]: per point, the box of velocities that keep window_[1..i]
+	 * within the bound ([0] unbounded). A candidate end whose own velocity
+	 * falls outside prefix_[end - 1] is rejected in O(70), which keeps long
+	 * lookaheads cheap.
+	 */
+	std::vector<std::array<Box, kFeaturePointCount>> prefix_;
 	bool boxesEmpty_ = false;
 	/* The boxes are empty and no frame in the window keeps the bound: wait for the full window. */
 	bool hopeless_ = false;
