@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -189,4 +190,56 @@ TEST(Eval, FaceLeavingTheFrameIsCountedNotDropped)
 	EXPECT_EQ(j["faces"]["missing"].get<int>(), 10);
 	EXPECT_EQ(j["faces"]["found"].get<int>(), 20);
 	EXPECT_EQ(j["per_frame"]["psnr_face_interp"].size(), static_cast<std::size_t>(n));
+}
+
+/* --rate-sweep on a short clip: every system at every rate, every measure present, the budget kept. */
+TEST(Eval, RateSweepScoresEverySystemAtEveryRate)
+{
+	const fs::path clip = kShared / "clips/talk_d3.mp4";
+	if (!fs::exists(clip))
+		GTEST_SKIP() << "no shared clips";
+	const fs::path out = tempDir() / "sweep.json";
+	const EvalRun r = eval("--input " + clip.string() + " --frames 45 --rate-sweep 8,32 --json " + out.string());
+	ASSERT_EQ(r.code, 0) << r.err;
+	const json j = readJson(out);
+	ASSERT_TRUE(j.contains("rate_sweep"));
+	const json &sweep = j["rate_sweep"];
+	ASSERT_EQ(sweep.size(), 8u);
+	std::map<std::string, std::map<double, json>> by;
+	for (const json &p : sweep)
+		by[p["system"].get<std::string>()][p["target_kbps"].get<double>()] = p;
+	for (const char *system : { "facewire", "libx264", "libsvtav1", "libaom" }) {
+		ASSERT_EQ(by[system].size(), 2u) << system;
+		for (const auto &[rate, p] : by[system]) {
+			SCOPED_TRACE(std::string(system) + " at " + std::to_string(rate));
+			ASSERT_TRUE(p["ok"].get<bool>()) << p.dump();
+			EXPECT_GT(p["actual_kbps"].get<double>(), 0.0);
+			for (const char *field : { "psnr_y_db", "ssim_y", "psnr_face_db", "gmsd", "brisque", "fps",
+						   "landmark_error_iod", "iris_error_iod" })
+				EXPECT_TRUE(p[field].is_number()) << field << " in " << p.dump();
+			EXPECT_GT(p["gmsd"].get<double>(), 0.0);
+			EXPECT_LT(p["gmsd"].get<double>(), 0.5);
+			EXPECT_GT(p["landmark_error_iod"].get<double>(), 0.0);
+			EXPECT_TRUE(p["variant"]["width"].is_number());
+		}
+	}
+	/* facewire spends the whole budget, no more (within the tolerance), and renders every frame. */
+	const json &fw32 = by["facewire"][32.0];
+	EXPECT_TRUE(fw32["within_budget"].get<bool>());
+	EXPECT_LE(fw32["actual_kbps"].get<double>(), 32.0 * 1.1);
+	EXPECT_GT(fw32["actual_kbps"].get<double>(), by["facewire"][8.0]["actual_kbps"].get<double>());
+	EXPECT_DOUBLE_EQ(fw32["fps"].get<double>(), j["fps"].get<double>());
+	EXPECT_GT(fw32["variant"]["texture_bytes"].get<double>(), by["facewire"][8.0]["variant"]["texture_bytes"].get<double>());
+	/* More bits never make the best codec picture worse by PSNR. */
+	EXPECT_GE(by["libaom"][32.0]["psnr_y_db"].get<double>(), by["libaom"][8.0]["psnr_y_db"].get<double>());
+	EXPECT_TRUE(j["rate_sweep_reference"]["brisque"].is_number());
+}
+
+TEST(Eval, RateSweepRejectsBadRates)
+{
+	const fs::path clip = kShared / "clips/talk_d3.mp4";
+	if (!fs::exists(clip))
+		GTEST_SKIP() << "no shared clips";
+	EXPECT_EQ(eval("--input " + clip.string() + " --rate-sweep 4,x").code, 2);
+	EXPECT_EQ(eval("--input " + clip.string() + " --rate-sweep 0").code, 2);
 }
