@@ -121,6 +121,7 @@ struct Search {
 	const TextureEncoderConfig &config;
 	common::ImageCodec codec;
 	cv::Rect region;
+	int speed = 6;
 	int encodes = 0;
 
 	std::optional<TextureImage> encode(const cv::Mat &img, int quality)
@@ -129,7 +130,7 @@ struct Search {
 		o.codec = codec;
 		o.quality = quality;
 		o.avifEncoder = config.avifEncoder;
-		o.avifSpeed = config.avifSpeed;
+		o.avifSpeed = speed;
 		++encodes;
 		auto r = common::encodeImage(img, o);
 		if (!r)
@@ -180,7 +181,7 @@ struct Search {
 std::optional<TextureImage> searchIn(const cv::Mat &bgr, const TextureEncoderConfig &config, common::ImageCodec codec)
 {
 	const cv::Rect frame(0, 0, bgr.cols, bgr.rows);
-	Search s{ bgr, config, codec, config.scoreRegion ? (*config.scoreRegion & frame) : frame };
+	Search s{ bgr, config, codec, config.scoreRegion ? (*config.scoreRegion & frame) : frame, config.avifSpeed };
 	if (s.region.empty())
 		s.region = frame;
 	auto full = s.encode(bgr, config.quality);
@@ -191,6 +192,9 @@ std::optional<TextureImage> searchIn(const cv::Mat &bgr, const TextureEncoderCon
 		return full;
 	}
 	const int floor = std::min(config.quality, qualityFloor(codec));
+	const bool fastSearch = codec == common::ImageCodec::Avif && config.avifSearchSpeed > config.avifSpeed;
+	if (fastSearch)
+		s.speed = config.avifSearchSpeed;
 	std::optional<TextureImage> best;
 	std::size_t compared = 0;
 	for (double scale : kScales) {
@@ -218,6 +222,22 @@ std::optional<TextureImage> searchIn(const cv::Mat &bgr, const TextureEncoderCon
 		if (!best)
 			return std::nullopt;
 		best->psnr = s.score(*best);
+	}
+	if (fastSearch && best->quality > 0) {
+		/* The winner at the final speed: the same size and quality, or the best lower quality that fits. */
+		s.speed = config.avifSpeed;
+		cv::Mat img = bgr;
+		if (best->size != bgr.size())
+			cv::resize(bgr, img, best->size, 0, 0, cv::INTER_AREA);
+		auto exact = s.encode(img, best->quality);
+		if (exact && exact->bytes.size() <= config.budgetBytes) {
+			exact->psnr = s.score(*exact);
+			best = std::move(exact);
+		} else if (auto fit = s.bestFitting(img, std::min(floor, best->quality - 1), best->quality - 1,
+						    config.budgetBytes)) {
+			fit->psnr = s.score(*fit);
+			best = std::move(fit);
+		} /* else the search's own picture, which fits */
 	}
 	best->encodes = s.encodes;
 	return best;

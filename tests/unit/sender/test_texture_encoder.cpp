@@ -180,3 +180,26 @@ TEST(TextureEncoder, AvifBeatsJpegAtFourKilobytes)
 	const double jpeg = encodeTexture(img, c).psnr;
 	EXPECT_GT(avif, jpeg);
 }
+
+TEST(TextureEncoder, AvifSearchedFastThenEncodedAtTheFinalSpeedStillFits)
+{
+	const cv::Mat img = busyFrame();
+	for (std::size_t budget : { 2000u, 4000u }) {
+		SCOPED_TRACE(budget);
+		TextureEncoderConfig c;
+		c.format = TextureFormat::Avif;
+		c.budgetBytes = budget;
+		c.avifSpeed = 8;
+		c.avifSearchSpeed = 10;
+		const TextureImage fast = encodeTexture(img, c);
+		EXPECT_LE(fast.bytes.size(), budget);
+		EXPECT_NEAR(fast.psnr, receivedPsnr(img, fast, cv::Rect(0, 0, img.cols, img.rows)), 1e-9);
+		/* At least one encode at the final speed after the search. */
+		c.avifSearchSpeed = -1;
+		const TextureImage slow = encodeTexture(img, c);
+		EXPECT_LE(slow.bytes.size(), budget);
+		EXPECT_GT(fast.encodes, 1);
+		/* Searching at another speed may pick another size or quality, never a picture far worse. */
+		EXPECT_GT(fast.psnr, slow.psnr - 1.0);
+	}
+}

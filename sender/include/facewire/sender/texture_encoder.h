@@ -70,8 +70,15 @@ struct TextureEncoderConfig {
 	 */
 	std::optional<cv::Rect> scoreRegion;
 	common::AvifEncoder avifEncoder = common::AvifEncoder::Aom;
-	/* aom 6: within 0.1-0.3 dB of speed 4 at a fifth of its time (docs/texture-coding.md). */
+	/* The final picture's speed. aom 6: within 0.1-0.3 dB of speed 4 at a fifth of its time (docs/texture-coding.md). */
 	int avifSpeed = 6;
+	/*
+	 * The search's speed: sizes and qualities are compared at this speed
+	 * (aom 10 is ~6x faster than 6), then the winner is encoded once more at
+	 * avifSpeed (lowering the quality if that no longer fits). -1: search at
+	 * avifSpeed.
+	 */
+	int avifSearchSpeed = 10;
 };
 
 struct TextureImage {
