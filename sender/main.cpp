@@ -58,7 +58,7 @@ int main(int argc, char **argv)
 		       "Keyframe selector: paper (Fig. 3 reversals), even (every N-th frame) or error-bounded "
 		       "(the receiver's interpolation kept within --max-error; N is its longest gap)")
 		->check(CLI::IsMember({ "paper", "even", "error-bounded" }))->capture_default_str();
-	app.add_option("--max-error", maxError, "error-bounded: the bound on every point, e.g. 1.5px or 2%iod (default 1.5px)");
+	app.add_option("--max-error", maxError, "error-bounded: the bound on every point, e.g. 6px or 5%iod (default 6px)");
 	app.add_option("--threshold-mode", thresholdMode, "px or iod")->check(CLI::IsMember({ "px", "iod" }))->capture_default_str();
 	app.add_option("--quant-step", cfg.stream.quantStep, "Coordinate step in pixels")->check(CLI::Range(1.0 / 64, 8.0))->capture_default_str();
 	app.add_option("--texture-quality", cfg.stream.textureQuality, "JPEG quality of the base texture")->check(CLI::Range(1, 100))->capture_default_str();

@@ -20,3 +20,11 @@ if(impair_sources AND TARGET facewire_transport)
   add_executable(facewire-impair ${impair_sources})
   target_link_libraries(facewire-impair PRIVATE facewire_transport facewire_common CLI11::CLI11 spdlog::spdlog)
 endif()
+
+# facewire-selector-sweep: the three keyframe selectors on one clip (docs/keyframe-selection.md).
+file(GLOB selector_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/selectors/*.cpp)
+if(selector_sources)
+  add_executable(facewire-selector-sweep ${selector_sources})
+  target_link_libraries(facewire-selector-sweep PRIVATE facewire_sender facewire_receiver
+    facewire_common facewire_protocol CLI11::CLI11 nlohmann_json::nlohmann_json)
+endif()

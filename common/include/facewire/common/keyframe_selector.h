@@ -33,8 +33,12 @@ struct SelectorConfig {
 	float threshold = 4.0f;
 	ThresholdMode mode = ThresholdMode::Pixels;
 	SelectorKind kind = SelectorKind::Paper;
-	/* ErrorBounded only: the bound, in pixels or as a fraction of the frame's inter-ocular distance. */
-	float maxError = 1.5f;
+	/*
+	 * ErrorBounded only: the bound, in pixels or as a fraction of the frame's
+	 * inter-ocular distance. 6 px at N = 5 sends about the paper's V (0.25 on
+	 * the shared clips) with under half its worst error (docs/keyframe-selection.md).
+	 */
+	float maxError = 6.0f;
 	ThresholdMode errorUnit = ThresholdMode::Pixels;
 	/*
 	 * ErrorBounded only: the stream's quantisation step, since the receiver
