@@ -428,6 +428,7 @@ SWEEP_MEASURES = [
     ("fps", "frames per second delivered", True),
 ]
 SWEEP_SYSTEMS = ["facewire", "libx264", "libsvtav1", "libaom"]
+OTHER_COLOURS = ["C0", "C1", "C2", "C4", "C5", "C6"]  # C3 (red) is facewire's alone
 
 
 def sweep_points(doc):
@@ -462,7 +463,7 @@ def plot_rate_sweep(doc, out_dir):
         for i, (system, xy) in enumerate(curves):
             ax.plot([x for x, _ in xy], [y for _, y in xy], marker=markers[i % len(markers)],
                     markersize=9 if system == "facewire" else 6, label=system,
-                    color="C3" if system == "facewire" else f"C{i}")
+                    color="C3" if system == "facewire" else OTHER_COLOURS[i % len(OTHER_COLOURS)])
         xs = [x for _, xy in curves for x, _ in xy]
         if xs and min(xs) > 0 and max(xs) / min(xs) > 4:
             ax.set_xscale("log", base=2)
