@@ -105,6 +105,9 @@ int qualityFloor(common::ImageCodec codec)
 	}
 }
 
+/* How far above the fast search's quality the final encode may go (3 encodes at most). */
+constexpr int kFinalQualityReach = 7;
+
 /* Sizes compared by PSNR once one fits at the floor: that one and the next smaller ones. */
 constexpr std::size_t kScalesCompared = 3;
 
@@ -231,6 +234,23 @@ std::optional<TextureImage> searchIn(const cv::Mat &bgr, const TextureEncoderCon
 			cv::resize(bgr, img, best->size, 0, 0, cv::INTER_AREA);
 		auto exact = s.encode(img, best->quality);
 		if (exact && exact->bytes.size() <= config.budgetBytes) {
+			/*
+			 * The final speed codes smaller (aom 6 vs 10: ~10% on these
+			 * faces), so a few qualities above may fit too: a short
+			 * binary search up, kFinalQualityReach at most.
+			 */
+			const int top = best->size == bgr.size() ? config.quality - 1 : config.quality;
+			int lo = exact->quality, hi = std::min(top, exact->quality + kFinalQualityReach);
+			while (lo < hi) {
+				const int mid = (lo + hi + 1) / 2;
+				auto e = s.encode(img, mid);
+				if (e && e->bytes.size() <= config.budgetBytes) {
+					exact = std::move(e);
+					lo = mid;
+				} else {
+					hi = mid - 1;
+				}
+			}
 			exact->psnr = s.score(*exact);
 			best = std::move(exact);
 		} else if (auto fit = s.bestFitting(img, std::min(floor, best->quality - 1), best->quality - 1,
