@@ -177,6 +177,7 @@ int main(int argc, char **argv)
 {
 	EvalOptions opt;
 	std::string thresholdMode = "px";
+	std::string selectorName = "paper", maxError;
 	std::string logLevel = "info";
 	bool quiet = false;
 
@@ -193,6 +194,11 @@ int main(int argc, char **argv)
 		->check(CLI::IsMember({ "px", "iod" }))->capture_default_str();
 	app.add_option("--quant-step", opt.stream.quantStep, "Quantisation step of coordinates in pixels")
 		->check(CLI::Range(1.0 / 64, 8.0))->capture_default_str();
+	app.add_option("--selector", selectorName,
+		       "Keyframe selector: paper (Fig. 3 reversals), even (every N-th frame) or error-bounded "
+		       "(the receiver's interpolation kept within --max-error; N is its longest gap)")
+		->check(CLI::IsMember({ "paper", "even", "error-bounded" }))->capture_default_str();
+	app.add_option("--max-error", maxError, "error-bounded: the bound on every point, e.g. 6px or 5%iod (default 6px)");
 	app.add_option("--texture-quality", opt.stream.textureQuality, "JPEG quality of the base texture")
 		->check(CLI::Range(1, 100))->capture_default_str();
 	app.add_flag("!--no-smooth", opt.stream.smooth, "Send the detector's raw landmarks (no One-Euro smoothing)");
@@ -240,6 +246,13 @@ int main(int argc, char **argv)
 		sweepRates = *rates;
 	}
 	opt.stream.selector.mode = thresholdMode == "px" ? common::ThresholdMode::Pixels : common::ThresholdMode::InterOcular;
+	/* After --quant-step: the error-bounded selector models the stream's rounding. */
+	auto selector = sender::selectorFromFlags(opt.stream, selectorName, maxError);
+	if (!selector) {
+		fmt::print(stderr, "facewire-eval: {}\n", selector.error());
+		return kExitUsage;
+	}
+	opt.stream.selector = *selector;
 	if (!common::setLogLevel(logLevel.c_str())) {
 		fmt::print(stderr, "facewire-eval: unknown log level '{}'\n", logLevel);
 		return kExitUsage;
@@ -358,6 +371,9 @@ int main(int argc, char **argv)
 	if (clip.truncated)
 		out["truncated_reason"] = clip.truncatedReason;
 	out["settings"] = {
+		{ "selector", sender::selectorKindName(opt.stream.selector.kind) },
+		{ "max_error", rounded(opt.stream.selector.maxError) },
+		{ "max_error_unit", thresholdModeName(opt.stream.selector.errorUnit) },
 		{ "lookahead", opt.stream.selector.lookahead },
 		{ "threshold", rounded(opt.stream.selector.threshold) },
 		{ "threshold_mode", thresholdModeName(opt.stream.selector.mode) },
