@@ -235,8 +235,8 @@ std::optional<TextureImage> searchIn(const cv::Mat &bgr, const TextureEncoderCon
 		auto exact = s.encode(img, best->quality);
 		if (exact && exact->bytes.size() <= config.budgetBytes) {
 			/*
-			 * The final speed codes smaller (aom 6 vs 10: ~10% on these
-			 * faces), so a few qualities above may fit too: a short
+			 * The final speed codes smaller (aom 6 vs 10: up to ~7%), so
+			 * a few qualities above may fit too: a short
 			 * binary search up, kFinalQualityReach at most.
 			 */
 			const int top = best->size == bgr.size() ? config.quality - 1 : config.quality;

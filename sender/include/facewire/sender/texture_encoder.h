@@ -70,11 +70,11 @@ struct TextureEncoderConfig {
 	 */
 	std::optional<cv::Rect> scoreRegion;
 	common::AvifEncoder avifEncoder = common::AvifEncoder::Aom;
-	/* The final picture's speed. aom 6: within 0.1-0.3 dB of speed 4 at a fifth of its time (docs/texture-coding.md). */
+	/* The final picture's speed. aom 6: within 0.1-0.4 dB of speed 4 at a fifth of its time (docs/texture-coding.md). */
 	int avifSpeed = 6;
 	/*
 	 * The search's speed: sizes and qualities are compared at this speed
-	 * (aom 10 is ~6x faster than 6), then the winner is encoded once more at
+	 * (aom 10 took 17-23 ms where 6 took 153-204 on the astronaut), then the winner is encoded once more at
 	 * avifSpeed (lowering the quality if that no longer fits). -1: search at
 	 * avifSpeed.
 	 */
