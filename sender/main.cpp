@@ -18,6 +18,7 @@ int main(int argc, char **argv)
 	sender::SenderDaemonConfig cfg;
 	std::string thresholdMode = "px", logLevel = "info", cameraSize, cameraFormat;
 	std::string selectorName = "paper", maxError;
+	std::string textureFormat = "auto";
 	double cameraFps = 0;
 	bool listDevices = false;
 
@@ -61,7 +62,12 @@ int main(int argc, char **argv)
 	app.add_option("--max-error", maxError, "error-bounded: the bound on every point, e.g. 6px or 5%iod (default 6px)");
 	app.add_option("--threshold-mode", thresholdMode, "px or iod")->check(CLI::IsMember({ "px", "iod" }))->capture_default_str();
 	app.add_option("--quant-step", cfg.stream.quantStep, "Coordinate step in pixels")->check(CLI::Range(1.0 / 64, 8.0))->capture_default_str();
-	app.add_option("--texture-quality", cfg.stream.textureQuality, "JPEG quality of the base texture")->check(CLI::Range(1, 100))->capture_default_str();
+	app.add_option("--texture-quality", cfg.stream.textureQuality, "Best quality of the base texture (every format), 1-100")->check(CLI::Range(1, 100))->capture_default_str();
+	app.add_option("--texture-format", textureFormat,
+		       "Base texture: avif, webp, jpeg, or auto (AVIF within a budget: --max-kbps or --texture-bytes; "
+		       "JPEG without one)")
+		->check(CLI::IsMember({ "auto", "avif", "webp", "jpeg" }))
+		->capture_default_str();
 	app.add_flag("!--no-smooth", cfg.stream.smooth, "Send the detector's raw landmarks");
 	app.add_flag("--smooth-selection-only", cfg.stream.smoothSelectionOnly, "Smooth only what the selector sees");
 	app.add_option("--model", cfg.stream.modelPath, "dlib 68-point shape predictor")->capture_default_str();
@@ -113,6 +119,8 @@ int main(int argc, char **argv)
 		return sender::kSenderExitUsage;
 	}
 	cfg.stream.selector = *selector;
+	/* Checked by IsMember above. */
+	cfg.textureFormat = sender::parseTextureFormat(textureFormat).value_or(sender::TextureFormat::Auto);
 	cv::setNumThreads(1);
 	return sender::runSenderDaemon(cfg);
 }

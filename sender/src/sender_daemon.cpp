@@ -11,6 +11,8 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "facewire/common/atomic_file.h"
+#include "facewire/common/image_header.h"
+#include "facewire/common/landmarks.h"
 #include "facewire/common/log.h"
 #include "facewire/common/log_rate_limiter.h"
 #include "facewire/common/quantization.h"
@@ -117,6 +119,7 @@ private:
 	std::size_t textureBytes_ = 0;
 	cv::Size textureSize_;
 	int textureQuality_ = 0;
+	common::ImageCodec textureCodec_ = common::ImageCodec::Jpeg;
 };
 
 int SenderDaemon::setUp()
@@ -386,15 +389,29 @@ void SenderDaemon::onFrameTick()
 		/* The first face frame is the base texture (and the first keyframe). */
 		/* On a thin link the texture must arrive in seconds, not minutes: it gets a budget. */
 		const std::size_t budget = config_.textureBytes > 0 ? config_.textureBytes : textureBudget(config_.maxKbps);
-		EncodedTexture tex = encodeTexture(frame.bgr, config_.stream.textureQuality, budget);
-		if (tex.size != frame.bgr.size() || tex.quality != config_.stream.textureQuality)
-			FW_LOG(Proto, info, "base texture within {} bytes: {}x{} at quality {}", budget, tex.size.width,
-			       tex.size.height, tex.quality);
-		const proto::SessionParams params = sessionParams(config_.stream, frame.bgr.size(), source_->fps(), f);
-		textureBytes_ = tex.jpeg.size();
+		TextureEncoderConfig tc;
+		tc.format = config_.textureFormat == TextureFormat::Auto && budget == 0 ? TextureFormat::Jpeg
+											 : config_.textureFormat;
+		tc.quality = config_.stream.textureQuality;
+		tc.budgetBytes = budget;
+		/* "Best" is judged on the face, what the receiver warps; the rest is background. */
+		const cv::Rect face = cv::Rect(common::landmarkBox(r.points, 0.1f)) & cv::Rect({}, frame.bgr.size());
+		if (!face.empty())
+			tc.scoreRegion = face;
+		const auto encodeStart = Clock::now();
+		TextureImage tex = encodeTexture(frame.bgr, tc);
+		if (tex.size != frame.bgr.size() || tex.quality != config_.stream.textureQuality || budget > 0)
+			FW_LOG(Proto, info, "base texture within {} bytes: {} {}x{} at quality {} ({} encodes, {:.0f} ms)",
+			       budget, common::toString(tex.codec), tex.size.width, tex.size.height, tex.quality, tex.encodes,
+			       std::chrono::duration<double, std::milli>(Clock::now() - encodeStart).count());
+		proto::SessionParams params = sessionParams(config_.stream, frame.bgr.size(), source_->fps(), f);
+		/* A receiver refuses a texture that is not the format its SESSION names. */
+		params.textureCodec = wireCodec(tex.codec);
+		textureBytes_ = tex.bytes.size();
 		textureSize_ = tex.size;
 		textureQuality_ = tex.quality;
-		auto started = session_->start(params, std::move(tex.jpeg), now());
+		textureCodec_ = tex.codec;
+		auto started = session_->start(params, std::move(tex.bytes), now());
 		if (!started) {
 			FW_LOG(Proto, error, "cannot start the session: {}", proto::toString(started.error()));
 			exitCode_ = kSenderExitFailed;
@@ -517,7 +534,7 @@ void SenderDaemon::writeStats()
 	j["max_kbps"] = config_.maxKbps;
 	j["max_window_bytes"] = s.maxWindowBytes;
 	j["texture"] = { { "bytes", textureBytes_ }, { "width", textureSize_.width }, { "height", textureSize_.height },
-			 { "quality", textureQuality_ } };
+			 { "quality", textureQuality_ }, { "format", common::toString(textureCodec_) } };
 	j["malformed"] = s.malformed;
 	j["refused"] = s.refused;
 	/* docs/protocol.md, "Threats and what stops them": the handshake and the 3x budget at work. */

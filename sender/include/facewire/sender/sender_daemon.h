@@ -12,6 +12,7 @@
 #include "facewire/sender/camera_request.h"
 #include "facewire/sender/frame_source.h"
 #include "facewire/sender/stream_settings.h"
+#include "facewire/sender/texture_encoder.h"
 
 namespace facewire::sender {
 
@@ -35,6 +36,12 @@ struct SenderDaemonConfig {
 	bool adaptiveRedundancy = true;
 	/* Base texture budget in bytes; 0 = chosen from maxKbps (none when unlimited). */
 	std::size_t textureBytes = 0;
+	/*
+	 * The texture's format. Auto: AVIF (or WebP) within a budget, where a
+	 * few KB must look as good as they can; JPEG at textureQuality when
+	 * there is none (no search to wait for, and what every receiver decodes).
+	 */
+	TextureFormat textureFormat = TextureFormat::Auto;
 	/* Pre-shared key for the encrypted mode: a file, or an environment variable's name. */
 	std::string keyFile;
 	std::string keyEnv;
