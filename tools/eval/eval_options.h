@@ -5,6 +5,7 @@
 #include <string>
 
 #include "facewire/sender/stream_settings.h"
+#include "facewire/sender/texture_encoder.h"
 
 namespace facewire::tools {
 
@@ -13,6 +14,8 @@ struct EvalOptions {
 	/* 0: every frame of the clip. */
 	int maxFrames = 0;
 	sender::StreamSettings stream;
+	/* The texture's format where it has a budget (the rate sweep): auto = AVIF, as the daemon within a budget. */
+	sender::TextureFormat textureFormat = sender::TextureFormat::Auto;
 	std::string mesh = "builtin";
 	std::string candidePath;
 	std::string jsonPath;

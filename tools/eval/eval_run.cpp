@@ -2,6 +2,8 @@
 /* The evaluation pipeline, the same stages the daemons run, in one process. */
 #include "eval_run.h"
 
+#include "facewire/common/image_codec.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -222,10 +224,16 @@ common::Result<int, std::string> renderReceived(const ClipData &clip, const Eval
 						const WireResult &wire, const FrameCallback &onFrame,
 						std::vector<double> *renderMs)
 {
-	/* Receiver: the texture as decoded from the reassembled bytes. */
-	cv::Mat texture = cv::imdecode(wire.texture, cv::IMREAD_COLOR);
-	if (texture.empty() || texture.cols > clip.size.width || texture.rows > clip.size.height)
-		return common::unexpected(std::string("the receiver could not decode the base texture"));
+	/* Receiver: the texture as decoded from the reassembled bytes, within the SESSION's size as receiver_core.cpp does. */
+	common::ImageLimits limits;
+	limits.maxWidth = static_cast<uint32_t>(clip.size.width);
+	limits.maxHeight = static_cast<uint32_t>(clip.size.height);
+	limits.maxPixels = static_cast<uint64_t>(limits.maxWidth) * limits.maxHeight;
+	auto decoded = common::decodeImage(wire.texture, limits);
+	if (!decoded)
+		return common::unexpected(std::string("the receiver could not decode the base texture: ") +
+					  common::toString(decoded.error()));
+	cv::Mat texture = decoded->bgr;
 	if (texture.size() != clip.size) {
 		/* A thin link's texture is smaller: scaled up as receiver_core.cpp does. */
 		cv::Mat full;

@@ -121,6 +121,7 @@ json rateSweepJson(const SweepResult &sweep)
 			v["threshold"] = p.threshold;
 			v["quant_step"] = p.quantStep;
 			v["texture_quality"] = p.textureQuality;
+			v["texture_format"] = p.textureFormat;
 			v["texture_bytes"] = p.textureBytes;
 			v["keyframe_bytes"] = p.keyframeBytes;
 			v["other_bytes"] = p.otherBytes;
@@ -178,6 +179,7 @@ int main(int argc, char **argv)
 	EvalOptions opt;
 	std::string thresholdMode = "px";
 	std::string selectorName = "paper", maxError;
+	std::string textureFormat = "auto";
 	std::string logLevel = "info";
 	bool quiet = false;
 
@@ -224,6 +226,10 @@ int main(int argc, char **argv)
 	app.add_option("--rate-sweep", opt.rateSweep,
 		       "Total rates in kbit/s, e.g. 2,4,8,16,32: facewire (texture included) and x264, SVT-AV1, "
 		       "libaom 2-pass at each, every measure (JSON rate_sweep)");
+	app.add_option("--texture-format", textureFormat,
+		       "Rate sweep: the texture's format within each budget (auto: AVIF, as the sender daemon's)")
+		->check(CLI::IsMember({ "auto", "avif", "webp", "jpeg" }))
+		->capture_default_str();
 	app.add_option("--brisque-stride", opt.brisqueStride, "Rate sweep: BRISQUE on every n-th output frame")
 		->check(CLI::Range(1, 1000))->capture_default_str();
 	app.add_flag("--quiet,-q", quiet, "No progress lines");
@@ -253,6 +259,7 @@ int main(int argc, char **argv)
 		return kExitUsage;
 	}
 	opt.stream.selector = *selector;
+	opt.textureFormat = sender::parseTextureFormat(textureFormat).value_or(sender::TextureFormat::Auto);
 	if (!common::setLogLevel(logLevel.c_str())) {
 		fmt::print(stderr, "facewire-eval: unknown log level '{}'\n", logLevel);
 		return kExitUsage;

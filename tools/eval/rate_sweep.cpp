@@ -8,6 +8,7 @@
 #include <limits>
 #include <sstream>
 
+#include "facewire/common/image_header.h"
 #include "facewire/common/image_metrics.h"
 #include "facewire/common/log.h"
 #include "facewire/protocol/texture_fragmenter.h"
@@ -171,7 +172,7 @@ struct FacewireRun {
 	FacewireVariant variant;
 	EvalOptions options;
 	common::SelectorConfig selector;
-	sender::EncodedTexture texture;
+	sender::TextureImage texture;
 	WireResult wire;
 	double actualKbps = 0;
 };
@@ -207,8 +208,15 @@ common::Result<FacewireRun, std::string> fitFacewire(const ClipData &clip, const
 	for (int attempt = 0; attempt < kTextureFitAttempts; ++attempt) {
 		/* Budget 1 byte when nothing is left: the smallest texture, over budget. */
 		const std::size_t bytes = textureBudget >= 1.0 ? static_cast<std::size_t>(textureBudget) : 1;
-		run.texture = sender::encodeTexture(frame, base.stream.textureQuality, bytes);
-		auto wire = sendOverWire(clip, run.options, run.selector, run.texture.jpeg, keys);
+		sender::TextureEncoderConfig tc;
+		tc.format = base.textureFormat;
+		tc.quality = base.stream.textureQuality;
+		tc.budgetBytes = bytes;
+		/* Judged on the face, as the sender daemon judges it. */
+		if (static_cast<std::size_t>(clip.baseFrame) < clip.faceBoxes.size())
+			tc.scoreRegion = clip.faceBoxes[static_cast<std::size_t>(clip.baseFrame)] & cv::Rect({}, frame.size());
+		run.texture = sender::encodeTexture(frame, tc);
+		auto wire = sendOverWire(clip, run.options, run.selector, run.texture.bytes, keys);
 		if (!wire)
 			return common::unexpected(wire.error());
 		run.wire = std::move(*wire);
@@ -349,6 +357,7 @@ common::Result<SweepResult, std::string> runRateSweep(const ClipData &clip, cons
 			p.threshold = run.variant.threshold;
 			p.quantStep = run.variant.quantStep;
 			p.textureQuality = run.texture.quality;
+			p.textureFormat = common::toString(run.texture.codec);
 			p.textureBytes = run.wire.stats.textureBytes;
 			p.keyframeBytes = run.wire.stats.keyframeBytes;
 			p.otherBytes = run.wire.stats.sessionBytes + run.wire.stats.byeBytes;

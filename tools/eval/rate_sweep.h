@@ -101,6 +101,7 @@ struct SweepPoint {
 	int lookahead = 0;
 	double threshold = 0, quantStep = 0;
 	int textureQuality = 0;
+	std::string textureFormat;	/* "AVIF", "WebP", "JPEG" */
 	uint64_t textureBytes = 0, keyframeBytes = 0, otherBytes = 0, datagrams = 0;
 	double keyframesPerSecond = 0;
 	double wireKbpsUdp = 0; /* with 28 B of UDP/IPv4 per datagram */

@@ -5,7 +5,9 @@
 
 #include <fmt/format.h>
 
+#include "facewire/common/image_header.h"
 #include "facewire/common/quantization.h"
+#include "facewire/sender/texture_encoder.h"
 #include "facewire/protocol/datagram.h"
 #include "facewire/protocol/keyframe_decoder.h"
 #include "facewire/protocol/keyframe_encoder.h"
@@ -22,9 +24,10 @@ common::Result<WireResult, std::string> transmit(const WireSetup &setup, std::sp
 	header.session = 0x46570001; /* any value: the eval runs one session */
 	header.sequence = 1;
 
-	/* Sender side. */
-	auto fragmenter = protocol::TextureFragmenter::create(
-		std::vector<uint8_t>(texture.begin(), texture.end()), protocol::TextureCodec::Jpeg);
+	/* Sender side: SESSION names the texture's own format, as the daemon's does. */
+	const auto image = common::peekImageHeader(texture);
+	const protocol::TextureCodec codec = image ? sender::wireCodec(image->codec) : protocol::TextureCodec::Jpeg;
+	auto fragmenter = protocol::TextureFragmenter::create(std::vector<uint8_t>(texture.begin(), texture.end()), codec);
 	if (!fragmenter)
 		return common::unexpected(fmt::format("texture: {}", protocol::toString(fragmenter.error())));
 
