@@ -260,6 +260,8 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 	if (!running_)
 		return out;
 	expirePeers(now);
+	/* The rate's wake-ups count from this poll: one that found the link full is not asked again at once. */
+	refill(now);
 
 	/* SESSION first: nothing else means anything to a receiver without it. */
 	if (now >= nextSession_ && trySend(out, Message{ params_ }, std::nullopt, Lane::Priority, now) == SendVerdict::Sent) {
@@ -299,16 +301,21 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		/* The link is full: the rest wait their turn, in order. */
 		if (v == SendVerdict::RateLimited)
 			break;
-		/* Its share is spent (the destination's own, or all strangers'): it waits, keeping its place. */
-		if (v == SendVerdict::UnprovenShare)
-			continue;
+		/*
+		 * Its share is spent: it waits, keeping its place. The destination
+		 * comes first and has a share of its own; behind it every peer is a
+		 * stranger drawing on the one share, so the rest wait too.
+		 */
+		if (v == SendVerdict::UnprovenShare) {
+			if (destination_ == id)
+				continue;
+			break;
+		}
 		/* Sent, or over its own budget: either way this challenge is answered or forfeit. */
 		p.wantChallengeReply = false;
 		p.lastChallengeReply = now;
-		if (v == SendVerdict::Sent) {
-			p.challengeReplies++;
+		if (v == SendVerdict::Sent)
 			stats_.challengesSent++;
-		}
 	}
 
 	for (auto &[id, p] : peers_) {
@@ -410,10 +417,16 @@ SessionTime SenderSession::nextWakeup() const
 	bool pending = !keyframes_.empty() || passIndex_.has_value();
 	for (const auto &[id, p] : peers_) {
 		pending = pending || !p.repairQueue.empty() || p.wantSession;
-		/* Its gap, or the rate if that is what held it back. */
-		if (p.wantChallengeReply)
-			t = std::min(t, limited() ? std::max(p.lastChallengeReply + config_.challengeReplyGap, rateWake)
-						  : p.lastChallengeReply + config_.challengeReplyGap);
+		/* Its gap, or the rate or its share if that is what held it back. */
+		if (p.wantChallengeReply) {
+			SessionTime w = p.lastChallengeReply + replyGap(p);
+			if (limited()) {
+				w = std::max(w, rateWake);
+				if (!p.budget.validated())
+					w = std::max(w, shareReady(destination_ == id ? 1 : 0));
+			}
+			t = std::min(t, w);
+		}
 	}
 	if (pending)
 		t = std::min(t, limited() ? rateWake : refilled_);
@@ -482,25 +495,46 @@ SessionTime SenderSession::slipInterval() const
 
 /*
  * Who gets a challenge reply first when the link (or the strangers' share
- * of it) has room for only a few: proven peers, the configured destination,
- * then whoever has had the fewest replies, then whoever has waited longest. Peer ids are addresses,
- * so any order by id would let the strangers that happen to have lower
- * ports starve a real receiver for as long as they keep asking; and an
- * address that got its token and never came back with it goes behind one
- * that never had a reply at all.
+ * of it) has room for only a few: the configured destination, proven
+ * peers, then the strangers first come, first served (a stranger asks
+ * again after a reply, so this goes round them all). Peer ids are
+ * addresses: any order by id would let the strangers that happen to have
+ * lower ports starve the rest for as long as they keep asking, and an
+ * order by fewest replies would let fresh ports starve a member whose
+ * reply was lost.
  */
 std::vector<PeerId> SenderSession::challengeOrder(SessionTime now) const
 {
 	std::vector<PeerId> order;
 	for (const auto &[id, p] : peers_)
-		if (p.wantChallengeReply && now - p.lastChallengeReply >= config_.challengeReplyGap)
+		if (p.wantChallengeReply && now - p.lastChallengeReply >= replyGap(p))
 			order.push_back(id);
 	std::sort(order.begin(), order.end(), [this](PeerId a, PeerId b) {
 		const Peer &pa = peers_.at(a), &pb = peers_.at(b);
-		return std::tuple(!pa.handshaken, destination_ != a, pa.challengeReplies, pa.challengedSince, a) <
-		       std::tuple(!pb.handshaken, destination_ != b, pb.challengeReplies, pb.challengedSince, b);
+		return std::tuple(destination_ != a, !pa.handshaken, pa.challengedSince, a) <
+		       std::tuple(destination_ != b, !pb.handshaken, pb.challengedSince, b);
 	});
 	return order;
+}
+
+/* A proven address asks again only when its receiver restarted: once a second is plenty. */
+SessionTime SenderSession::replyGap(const Peer &p) const
+{
+	return p.handshaken ? std::max<SessionTime>(config_.challengeReplyGap, std::chrono::seconds(1))
+			    : config_.challengeReplyGap;
+}
+
+/* When bucket (0 strangers, 1 the destination) next holds one challenge reply. */
+SessionTime SenderSession::shareReady(int bucket) const
+{
+	const double rate = config_.unprovenShare * bytesPerSecond();
+	if (rate <= 0)
+		return kNever;
+	const double need = double(kOverhead + kHeartbeatBodySize + config_.sealGrowth + config_.ipHeaderSize);
+	const double missing = need - unprovenTokens_[bucket];
+	if (missing <= 0)
+		return unprovenRefilled_;
+	return unprovenRefilled_ + SessionTime(static_cast<int64_t>(std::ceil(missing / rate * 1e6)));
 }
 
 uint64_t SenderSession::unicastsBetween(uint64_t from, uint64_t to, PeerId except) const

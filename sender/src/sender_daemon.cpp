@@ -71,6 +71,7 @@ private:
 	void sendAll(std::vector<proto::Outgoing> out);
 	void schedulePoll();
 	void onDatagram(transport::PeerId from, std::span<const uint8_t> bytes);
+	void updateDestination();
 	void newSessionIdentity();
 	void finish(const char *why);
 	void lingerAfterEnd();
@@ -255,9 +256,19 @@ void SenderDaemon::schedulePoll()
 	pollTimer_.async_wait([this](const std::error_code &ec) {
 		if (ec || finished_)
 			return;
+		/* A TCP reconnect makes a new destination before it says anything. */
+		updateDestination();
 		sendAll(session_->poll(now()));
 		schedulePoll();
 	});
+}
+
+void SenderDaemon::updateDestination()
+{
+	if (const auto dest = link_->destinationPeer())
+		session_->setDestination(dest->value);
+	else
+		session_->setDestination(std::nullopt);
 }
 
 void SenderDaemon::onDatagram(transport::PeerId from, std::span<const uint8_t> bytes)
@@ -265,10 +276,7 @@ void SenderDaemon::onDatagram(transport::PeerId from, std::span<const uint8_t> b
 	if (!session_ || finished_)
 		return;
 	const proto::SenderStats before = session_->stats();
-	if (const auto dest = link_->destinationPeer())
-		session_->setDestination(dest->value);
-	else
-		session_->setDestination(std::nullopt);
+	updateDestination();
 	if (secure_) {
 		auto opened = secure_->open(bytes, replay_);
 		if (!opened) {

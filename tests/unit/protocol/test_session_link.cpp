@@ -485,22 +485,26 @@ TEST(SessionLink, RedundancyFollowsTheReportedLoss)
  * Strangers that see the stream (a tap, a group member) each send a
  * HEARTBEAT with a challenge every 10 ms, from addresses that sort before
  * the receiver's. The link has room for about one reply a second to all of
- * them together. The receiver must still get its token at the first reply
- * slot after it asks, whether the strangers came just after it or long
- * before; and the replies to the others (each a sequence number the
- * receiver never sees) must not count as its loss: the clean link goes to
- * one record while the texture is missing, as it does without them.
+ * them together. As the configured destination the receiver has a share
+ * of its own and gets its token at once, however many strangers asked
+ * first. As a stranger itself (a group member) it is served first come,
+ * first served: within one round of the strangers that asked before it.
+ * The replies to the others (each a sequence number the receiver never
+ * sees) must not count as its loss: the clean link goes to one record
+ * while the texture is missing, as it does without them. And a reply
+ * waiting for its share must not make the sender poll in a loop: its next
+ * wake-up is when the share holds a reply.
  *
  * Failed before: replies went out in address order and a share-limited one
  * was forfeit, so the strangers with lower ports took every reply (the
- * handshake waited for a lucky gap: 5 s in the daemon test, and 7.5 s
- * here).
+ * handshake waited for a lucky gap: 5 s in the daemon test, 7.5 s here).
  */
 struct StrangerRun {
 	std::optional<SessionTime> heard, handshaken, texture;
 	double worstLoss = 0;
 	bool singleBeforeTexture = false;
 	uint64_t challengesSent = 0, handshakes = 0;
+	int wakeupsNotAhead = 0;	/* polls after which nextWakeup() was not after now */
 };
 
 StrangerRun runWithStrangers(SessionTime strangersFrom, SessionTime receiverFrom, SessionTime end, bool destinationKnown)
@@ -534,6 +538,8 @@ StrangerRun runWithStrangers(SessionTime strangersFrom, SessionTime receiverFrom
 					link.sender.onDatagram(stranger, *bytes, t);
 			}
 		link.step(t);
+		if (link.sender.nextWakeup() <= t)
+			r.wakeupsNotAhead++;
 		r.worstLoss = std::max(r.worstLoss, link.sender.stats().reportedLoss);
 		if (link.texture.empty() && link.sender.stats().redundancy == 1)
 			r.singleBeforeTexture = true;
@@ -561,14 +567,23 @@ TEST(SessionLink, StrangersAskingForTokensDoNotDelayTheReceiver)
 	EXPECT_TRUE(soon.singleBeforeTexture);
 	ASSERT_TRUE(soon.texture.has_value());
 	EXPECT_LT(*soon.texture, 6s);
+	EXPECT_EQ(soon.wakeupsNotAhead, 0);
 
-	/* They have been at it for 9 s: each had its reply and never came back; the newcomer goes first. */
-	const StrangerRun before = runWithStrangers(0us, 9s, 20s, false);
+	/*
+	 * They have been at it for 9 s, a stranger newcomer: at most one round
+	 * of the eight before it (a reply is 91 bytes, the share 100 B/s).
+	 */
+	const StrangerRun before = runWithStrangers(0us, 9s, 30s, false);
 	ASSERT_TRUE(before.heard.has_value());
 	ASSERT_TRUE(before.handshaken.has_value());
-	EXPECT_LT(*before.handshaken - *before.heard, 1500ms);
+	EXPECT_LT(*before.handshaken - *before.heard, 9 * 910ms + 300ms);
 	EXPECT_EQ(before.worstLoss, 0.0);
 	EXPECT_TRUE(before.texture.has_value());
+	EXPECT_EQ(before.wakeupsNotAhead, 0);
+	/* The same newcomer as the destination: at once. */
+	const StrangerRun beforeKnown = runWithStrangers(0us, 9s, 20s, true);
+	ASSERT_TRUE(beforeKnown.handshaken.has_value());
+	EXPECT_LT(*beforeKnown.handshaken - *beforeKnown.heard, 500ms);
 
 	/*
 	 * They come first, all at once, and the receiver asks a few ms after
@@ -581,9 +596,11 @@ TEST(SessionLink, StrangersAskingForTokensDoNotDelayTheReceiver)
 	EXPECT_TRUE(first.singleBeforeTexture);
 	ASSERT_TRUE(first.texture.has_value());
 	EXPECT_LT(*first.texture, 6s);
+	EXPECT_EQ(first.wakeupsNotAhead, 0);
 	const StrangerRun unknown = runWithStrangers(0us, 0us, 10s, false);
 	ASSERT_TRUE(unknown.handshaken.has_value());
 	EXPECT_GT(*unknown.handshaken, 5s) << "the strangers did not come first: the case above tests nothing";
+	EXPECT_LT(*unknown.handshaken, 9 * 910ms + 300ms);
 }
 
 /*

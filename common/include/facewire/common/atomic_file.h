@@ -6,26 +6,47 @@
 #include <string>
 #include <string_view>
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 namespace facewire::common {
 
 /*
  * The daemons rewrite their stats file every interval while scripts and
- * monitors read it: written beside it under a temporary name, flushed, then
- * renamed over it (rename is atomic within a filesystem). False when any
- * step failed; the old file is then left as it was.
+ * monitors read it. A regular file (or a new one) is written beside it
+ * under a fresh name that no one can have placed a link at (mkstemp:
+ * O_CREAT | O_EXCL, random), flushed, made 0644 and renamed over it
+ * (atomic within a filesystem; a symbolic link at the path is replaced,
+ * not followed). A path that exists and is not a regular file (a FIFO,
+ * /dev/stdout) is written in place, as asked. False when any step failed;
+ * the old file is then left as it was.
  */
 inline bool writeFileAtomically(const std::string &path, std::string_view text)
 {
-	const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-	std::FILE *f = std::fopen(tmp.c_str(), "wb");
-	if (!f)
+	struct stat st{};
+	if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) {
+		std::FILE *f = std::fopen(path.c_str(), "wb");
+		if (!f)
+			return false;
+		const bool written = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+		return std::fclose(f) == 0 && written;
+	}
+	std::string tmp = path + ".XXXXXX";
+	const int fd = ::mkostemp(tmp.data(), O_CLOEXEC);
+	if (fd < 0)
 		return false;
-	const bool written = std::fwrite(text.data(), 1, text.size(), f) == text.size();
-	const bool closed = std::fclose(f) == 0;
-	if (!written || !closed || std::rename(tmp.c_str(), path.c_str()) != 0) {
-		std::remove(tmp.c_str());
+	bool ok = ::fchmod(fd, 0644) == 0;
+	for (std::size_t done = 0; ok && done < text.size();) {
+		const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+		if (n < 0)
+			ok = false;
+		else
+			done += static_cast<std::size_t>(n);
+	}
+	ok = ::close(fd) == 0 && ok;
+	if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) {
+		::unlink(tmp.c_str());
 		return false;
 	}
 	return true;

@@ -96,8 +96,9 @@ struct SenderConfig {
 	/* The least gap between two challenge replies to one unproven peer. */
 	SessionTime challengeReplyGap = std::chrono::milliseconds(100);
 	/*
-	 * With maxKbps: what all unproven peers together may take of the link
-	 * (challenge replies), so that strangers cannot starve the stream.
+	 * With maxKbps: what all unproven strangers together may take of the
+	 * link (challenge replies), so that they cannot starve the stream; the
+	 * configured destination, unproven, has the same share again of its own.
 	 */
 	double unprovenShare = 0.05;
 	/* An unproven REQUEST SESSION brings the next repeat forward, but not closer than this to the last one. */
@@ -207,7 +208,6 @@ private:
 		bool wantChallengeReply = false;
 		uint64_t challenge = 0;
 		SessionTime challengedSince{ 0 };	/* when its wait for a reply began */
-		uint32_t challengeReplies = 0;
 		SessionTime lastChallengeReply{ INT64_MIN / 2 };
 		SessionTime lastSessionReply{ INT64_MIN / 2 };
 		bool wantSession = false;
@@ -249,6 +249,8 @@ private:
 	bool destinationAnswers() const;
 	SessionTime clockInterval() const;
 	SessionTime slipInterval() const;
+	SessionTime replyGap(const Peer &p) const;
+	SessionTime shareReady(int bucket) const;
 	Peer *peer(PeerId id, SessionTime now);
 	void expirePeers(SessionTime now);
 	void queueRepair(Peer &p, uint16_t index, SessionTime now);
