@@ -656,6 +656,39 @@ TEST(SessionLink, RepeatsStopWhileTheDestinationAnswers)
 	}
 }
 
+/*
+ * With repeats off (the destination answers), a receiver that restarts at
+ * the same address (the sender's peer stays handshaken) has only its own
+ * asking to get the texture again: SESSION, challenge, NACK, repairs.
+ */
+TEST(SessionLink, ARestartedDestinationAsksForTheTextureAgain)
+{
+	SenderConfig c = senderConfig(0xada6);
+	c.textureRepeat = 2s;
+	Link link(c, {}, {}, {}, 61);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(6000, 62), 0us).ok());
+	link.sender.setDestination(kReceiver);
+	link.run(0us, 6s);
+	ASSERT_FALSE(link.texture.empty());
+	const uint64_t skippedBefore = link.sender.stats().textureRepeatsSkipped;
+	EXPECT_GT(skippedBefore, 0u);
+	/* A new process: a new challenge key (the daemon draws one per run), so a new challenge. */
+	ReceiverConfig restarted;
+	restarted.challengeKey = randomTokenKey();
+	link.receiver = ReceiverSession(restarted);
+	link.texture.clear();
+	link.run(6s, 12s);
+	const ReceiverStats &rs = link.receiver.stats();
+	EXPECT_EQ(link.texture, makeTexture(6000, 62)) << "the restarted receiver never got the texture back: sessions "
+						       << rs.sessionsStarted << ", requests " << rs.requestsSent << ", nacks "
+						       << rs.nacksSent << ", no session " << rs.noSession << ", validations "
+						       << rs.validations << ", handshakes " << link.sender.stats().handshakes
+						       << ", challenges " << link.sender.stats().challengesSent << ", refused "
+						       << link.sender.stats().refused;
+	EXPECT_EQ(link.sender.stats().texturePasses, 1u);
+	EXPECT_GT(link.sender.stats().repairsSent, 0u);
+}
+
 TEST(SessionLink, NextWakeupIsAheadAfterEveryPoll)
 {
 	/* A slow texture keeps both sides busy for seconds: their daemons must sleep, not spin. */
