@@ -333,6 +333,22 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 			(void)trySend(out, Message{ heartbeat() }, id, Lane::Priority, now);
 	}
 
+	/*
+	 * Whoever asks for texture fragments joined late or lost some: the
+	 * texture is useless without the base frame's points, and with the
+	 * repeats skipped (the destination answers) no pass brings them. Once
+	 * a second per peer at most.
+	 */
+	for (auto &[id, p] : peers_) {
+		if (!p.wantBase || !baseKeyframe_ || now - p.lastBaseSent < std::chrono::seconds(1))
+			continue;
+		if (trySend(out, Message{ *baseKeyframe_ }, id, Lane::Priority, now) != SendVerdict::Sent)
+			break;
+		p.wantBase = false;
+		p.baseSent = true;
+		p.lastBaseSent = now;
+	}
+
 	/* Repairs before the stream pass: somebody is waiting for them. */
 	bool blocked = false;
 	for (auto &[id, p] : peers_) {
@@ -759,6 +775,7 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 			if (!p->wantChallengeReply)
 				p->challengedSince = now;
 			p->wantChallengeReply = true;
+			p->baseSent = false;
 			p->challenge = h->challenge;
 		}
 		/* Loss reports count only from peers that proved themselves. */
@@ -781,9 +798,11 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 		}
 		if (q->what & kRequestSession)
 			p->wantSession = true;
-		if (q->what & kRequestTexture)
+		if (q->what & kRequestTexture) {
 			for (uint16_t i = 0; i < texture_->fragmentCount(); i++)
 				queueRepair(*p, i, now);
+			p->wantBase = true;
+		}
 		if (q->what & kRequestIntra) {
 			/* However many receivers ask, at most one intra record per gap. */
 			if (now - lastIntra_ >= config_.intraRequestGap) {
@@ -808,6 +827,9 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 	for (const NackRange &r : n.ranges)
 		for (uint32_t i = r.first; i < uint32_t{ r.first } + r.length; i++)
 			queueRepair(*p, static_cast<uint16_t>(i), now);
+	/* The first NACK of a receiver at this address (new, or restarted: it validated our path again). */
+	if (!p->baseSent)
+		p->wantBase = true;
 }
 
 } /* namespace facewire::protocol */

@@ -687,6 +687,8 @@ TEST(SessionLink, ARestartedDestinationAsksForTheTextureAgain)
 						       << link.sender.stats().refused;
 	EXPECT_EQ(link.sender.stats().texturePasses, 1u);
 	EXPECT_GT(link.sender.stats().repairsSent, 0u);
+	/* ... and the base frame's points, without which the texture maps nothing. */
+	EXPECT_EQ(link.records.count(link.sender.params().baseFrame), 1u) << "no base keyframe after the restart";
 }
 
 TEST(SessionLink, NextWakeupIsAheadAfterEveryPoll)

@@ -211,6 +211,10 @@ private:
 		SessionTime lastChallengeReply{ INT64_MIN / 2 };
 		SessionTime lastSessionReply{ INT64_MIN / 2 };
 		bool wantSession = false;
+		/* It asked for texture fragments: the base frame's points go with them. */
+		bool wantBase = false;
+		bool baseSent = false;	/* since the receiver at this address last (re)validated */
+		SessionTime lastBaseSent{ INT64_MIN / 2 };
 		std::vector<uint8_t> repairs;	/* per fragment: times sent to this peer this window */
 		SessionTime repairsSince{ 0 };
 		std::vector<bool> queued;
