@@ -300,7 +300,15 @@ TEST(Daemons, ReceiverAndSenderRestartsRecover)
 	{
 		Process rxA("facewire-receiver", { "--listen", addr, "--sink", "y4m:" + first.string(), "--stats-interval", "0" },
 			    (scratch() / "restart-a.log").string());
-		std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+		/*
+		 * 1.5 s of stream from the sender's first frame: its start-up
+		 * (loading the landmark model, 1-3 s on a busy machine) is not the
+		 * receiver's to count.
+		 */
+		const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+		while (readY4m(first).frames.empty() && std::chrono::steady_clock::now() < deadline)
+			std::this_thread::sleep_for(std::chrono::milliseconds(50));
+		std::this_thread::sleep_for(std::chrono::milliseconds(1500));
 		rxA.signal(SIGTERM);
 		EXPECT_EQ(rxA.wait(std::chrono::seconds(5)), 0);
 	}
