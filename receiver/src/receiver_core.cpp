@@ -23,8 +23,13 @@ constexpr auto kTextureWait = std::chrono::seconds(10);
 constexpr std::size_t kSessionHistory = 16;
 /* The longest sleep between ticks: stats and signals need the loop now and then. */
 constexpr auto kMaxSleep = std::chrono::milliseconds(100);
-/* Flushing up to the BYE's last frame takes at most this (a stream's last lookahead takes milliseconds). */
-constexpr auto kMaxFlush = std::chrono::seconds(1);
+/*
+ * Draining up to the BYE's last frame takes at most this. What is left is
+ * at most the playout's backlog (10 s of frames; usually the last
+ * lookahead, milliseconds of work); it goes out tick by tick, within each
+ * tick's budget, so signals and the stats are served meanwhile.
+ */
+constexpr auto kMaxDrain = std::chrono::seconds(20);
 
 } /* namespace */
 
@@ -39,7 +44,8 @@ CoreStep ReceiverCore::onDatagram(proto::PeerId from, std::span<const uint8_t> b
 {
 	CoreStep step;
 	lastNow_ = std::max(lastNow_, now);
-	if (finished_)
+	/* Draining after the BYE: the session is over, nothing that arrives changes what is left to show. */
+	if (finished_ || drainUntil_)
 		return step;
 	const proto::ReceiverStats before = session_.stats();
 	auto events = session_.onDatagram(from, bytes, sessionTime(now));
@@ -55,7 +61,7 @@ CoreStep ReceiverCore::onUnreadable(proto::PeerId from, uint32_t session, std::s
 {
 	CoreStep step;
 	lastNow_ = std::max(lastNow_, now);
-	if (finished_)
+	if (finished_ || drainUntil_)
 		return step;
 	session_.onUnreadable(from, session, size, sessionTime(now));
 	pollSession(now, step);
@@ -68,10 +74,43 @@ CoreStep ReceiverCore::tick(CoreClock::time_point now)
 	lastNow_ = std::max(lastNow_, now);
 	if (finished_)
 		return step;
+	if (drainUntil_) {
+		drain();
+		step.finished = finished_;
+		return step;
+	}
 	renderDue(now, step);
 	pollSession(now, step);
 	step.finished = finished_;
 	return step;
+}
+
+/*
+ * After a BYE with exitAfterBye: every frame up to its last one, as fast as
+ * they render (not at the playout's pace: the stream is over), a tick's
+ * budget at a time; then the sinks close and the daemon may leave.
+ */
+void ReceiverCore::drain()
+{
+	const auto began = CoreClock::now();
+	bool done = began >= *drainUntil_;
+	for (std::size_t n = 0; !done && n < config_.maxFramesPerTick && CoreClock::now() - began < config_.maxRenderPerTick;
+	     n++) {
+		const auto next = playout_.nextFrame() >= 0 ? playout_.due(lastNow_ + std::chrono::hours(1), *byeFrame_, 1)
+							   : std::vector<int64_t>{};
+		if (next.empty()) {
+			done = true;
+			break;
+		}
+		render(next.front(), lastNow_);
+	}
+	if (!done)
+		return;
+	if (CoreClock::now() >= *drainUntil_)
+		FW_LOG(Proto, warn, "BYE: stopped draining after {} s, frames from {} on not shown",
+		       std::chrono::duration_cast<std::chrono::seconds>(kMaxDrain).count(), playout_.nextFrame());
+	close();
+	finished_ = true;
 }
 
 void ReceiverCore::pollSession(CoreClock::time_point now, CoreStep &step)
@@ -116,6 +155,8 @@ void ReceiverCore::renderDue(CoreClock::time_point now, CoreStep &step)
 
 CoreClock::time_point ReceiverCore::nextWakeup(CoreClock::time_point now) const
 {
+	if (drainUntil_)
+		return now;
 	CoreClock::time_point wake = now + kMaxSleep;
 	/*
 	 * A frame that is due but cannot go out yet (no texture, or past the
@@ -237,20 +278,11 @@ void ReceiverCore::handle(const proto::ReceiverEvent &event, CoreClock::time_poi
 	} else if (const auto *b = std::get_if<proto::SessionEnded>(&event)) {
 		byeFrame_ = b->bye.lastFrame;
 		FW_LOG(Proto, info, "BYE: last frame {}", b->bye.lastFrame);
-		if (config_.exitAfterBye) {
-			/*
-			 * Flush everything up to the last frame, then leave. Bounded
-			 * in time, whatever the frame numbers and picture size.
-			 */
-			const auto began = CoreClock::now();
-			while (playout_.nextFrame() >= 0 && CoreClock::now() - began < kMaxFlush) {
-				const auto next = playout_.due(now + std::chrono::hours(1), *byeFrame_, 1);
-				if (next.empty())
-					break;
-				render(next.front(), now);
-			}
-			close();
-			finished_ = true;
+		/* Bounded in time, whatever the frame numbers and picture size: see drain(). */
+		if (config_.exitAfterBye && !drainUntil_) {
+			drainUntil_ = CoreClock::now() + kMaxDrain;
+			drain();
+			step.finished = finished_;
 		}
 	}
 }

@@ -45,8 +45,6 @@ constexpr unsigned kAddresses = 7;
 constexpr uint64_t kMaxPixels = 320 * 240;
 constexpr int64_t kWallAtZero = 1'700'000'000'000'000;
 const rx::CoreClock::time_point kEpoch = rx::CoreClock::time_point{} + std::chrono::hours(1);
-/* A BYE with exitAfterBye flushes at once: at most maxBacklog (10 s) at maxFps (240), plus one. */
-constexpr uint64_t kByeFlushCap = 10 * 240 + 1;
 /* Woken at one instant this many times in a row without time passing: the daemon would spin. */
 constexpr int kMaxWakeupsAtOneInstant = 1000;
 /*
@@ -199,8 +197,8 @@ struct Harness {
 		const uint64_t frames = sink->frames - framesBefore;
 		if (sink->frames != core->framesRendered())
 			__builtin_trap();
-		const bool finishing = !wasFinished && step.finished;
-		if (frames > (finishing ? kByeFlushCap : config.maxFramesPerTick))
+		/* A BYE with exitAfterBye drains tick by tick, within the same cap. */
+		if (frames > config.maxFramesPerTick)
 			__builtin_trap();
 		if (wasFinished && (frames || !step.send.empty()))
 			__builtin_trap();

@@ -83,11 +83,12 @@ proto::SessionParams params(uint16_t w, uint16_t h, proto::TextureCodec codec = 
 /* A sender streaming the clip face, nodding, and a core receiving it over a 1 ms link. */
 struct Pair {
 	explicit Pair(std::vector<uint8_t> texture, uint32_t id = 0x5e55, cv::Size size = { 512, 512 },
-		      proto::TextureCodec codec = proto::TextureCodec::Jpeg)
+		      proto::TextureCodec codec = proto::TextureCodec::Jpeg, bool exitAfterBye = false)
 		: sender(senderConfig(id))
 	{
 		receiver::ReceiverCoreConfig cc;
 		cc.session.challengeKey = proto::TokenKey{ 3 };
+		cc.exitAfterBye = exitAfterBye;
 		std::vector<std::unique_ptr<receiver::FrameSink>> sinks;
 		sinks.push_back(std::make_unique<CountingSink>(log));
 		core = std::make_unique<receiver::ReceiverCore>(cc, std::move(sinks), t0);
@@ -127,14 +128,31 @@ struct Pair {
 			}
 			if (senderOn)
 				for (auto &o : sender.poll(t))
-					apply(core->onDatagram(kSender, o.bytes, t0 + t), t);
+					deliver(o.bytes, t);
 			const std::size_t before = log.frames.size();
 			apply(core->tick(t0 + t), t);
 			maxPerTick = std::max(maxPerTick, log.frames.size() - before);
 		}
 	}
 
+	/* To the core, or held back when it is a BASE_TEXTURE and holdTexture says so. */
+	void deliver(const std::vector<uint8_t> &bytes, proto::SessionTime t)
+	{
+		if (holdTexture) {
+			auto d = proto::decodeDatagram(bytes);
+			if (d && std::holds_alternative<proto::TextureFragment>(d->message)) {
+				held.push_back(bytes);
+				return;
+			}
+		}
+		const auto step = core->onDatagram(kSender, bytes, t0 + t);
+		finished = finished || step.finished;
+		apply(step, t);
+	}
+
 	CountingSink::Log log;
+	bool holdTexture = false, finished = false;
+	std::vector<std::vector<uint8_t>> held;
 	proto::SenderSession sender;
 	std::unique_ptr<receiver::ReceiverCore> core;
 	bool senderOn = true;
@@ -265,6 +283,36 @@ TEST(ReceiverCore, AFrameNumberFarAheadCannotMakeItRenderMillions)
 	EXPECT_EQ(p.core->session().stats().framesOutOfWindow, 1u);
 	EXPECT_LT(p.log.frames.size(), 100u);
 	EXPECT_LE(p.maxPerTick, 16u);
+}
+
+TEST(ReceiverCore, AByeDrainsABacklogTickByTickThenFinishes)
+{
+	Pair p(jpeg({ 512, 512 }), 0x5e55, { 512, 512 }, proto::TextureCodec::Jpeg, true);
+	/* The texture is late (a thin link): 3 s of frames wait for it, then the BYE comes right behind it. */
+	p.holdTexture = true;
+	p.run(0us, 3s);
+	ASSERT_FALSE(p.held.empty());
+	EXPECT_TRUE(p.log.frames.empty());
+	const uint32_t last = p.frame - 3;
+	p.holdTexture = false;
+	for (const auto &d : p.held)
+		p.deliver(d, 3s);
+	for (const auto &o : p.sender.stop(3s))
+		p.deliver(o.bytes, 3s);
+	/* Never more than a tick's share at once; done only once every frame to the BYE's is out. */
+	int ticks = 0;
+	for (auto t = 3s + 1ms; !p.finished && ticks < 1000; t += 1ms, ticks++) {
+		EXPECT_EQ(p.core->nextWakeup(t0 + t), t0 + t);
+		const std::size_t before = p.log.frames.size();
+		const auto step = p.core->tick(t0 + t);
+		EXPECT_LE(p.log.frames.size() - before, 16u);
+		p.finished = step.finished;
+	}
+	EXPECT_TRUE(p.finished);
+	EXPECT_GT(ticks, 1);
+	EXPECT_EQ(p.log.frames.size(), last + 1u);
+	EXPECT_EQ(p.log.closes, 1);
+	EXPECT_EQ(p.core->statsJson()["frames"]["without_texture"].get<int>(), 0);
 }
 
 TEST(ReceiverCore, RepliesGoToTheLiveSenderAndGarbageGetsNothing)

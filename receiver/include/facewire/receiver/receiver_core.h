@@ -97,6 +97,7 @@ private:
 	bool textureWait(CoreClock::time_point now) const;
 	void render(int64_t frame, CoreClock::time_point now);
 	void renderDue(CoreClock::time_point now, CoreStep &step);
+	void drain();
 	void maybeCreateReconstructor(CoreClock::time_point now);
 	void noteDrops(const protocol::ReceiverStats &before, CoreClock::time_point now);
 	void pollSession(CoreClock::time_point now, CoreStep &step);
@@ -121,6 +122,8 @@ private:
 	std::optional<common::FeatureVector> baseFv_;
 	cv::Mat frame_;
 	std::optional<int64_t> byeFrame_;
+	/* Set by a BYE with exitAfterBye: the drain's deadline. */
+	std::optional<CoreClock::time_point> drainUntil_;
 	bool finished_ = false;
 	CoreClock::time_point lastNow_;
 
