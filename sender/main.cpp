@@ -45,6 +45,10 @@ int main(int argc, char **argv)
 		->check(CLI::Range(1, 8))->capture_default_str();
 	app.add_flag("!--fixed-redundancy", cfg.adaptiveRedundancy,
 		     "Always send --redundancy records (default: 2 while receivers report under 2% loss)");
+	app.add_option("--texture-repeat", cfg.textureRepeatSeconds,
+		       "Send the whole texture again this many seconds after a pass, for late joiners without a return path "
+		       "(0: never; a multicast group's share is texture bytes * 8 / this)")
+		->check(CLI::Range(0.0, 3600.0))->capture_default_str();
 	app.add_option("--texture-bytes", cfg.textureBytes,
 		       "Base texture budget in bytes (0: half of what --max-kbps carries in 3 s; none when unlimited)")
 		->capture_default_str();

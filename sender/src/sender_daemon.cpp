@@ -188,6 +188,8 @@ int SenderDaemon::setUp()
 	 */
 	if (dest->kind != transport::TransportKind::UdpMulticast)
 		sessionConfig_.sessionRepeatHandshaken = std::chrono::seconds(30);
+	sessionConfig_.textureRepeat = std::chrono::duration_cast<proto::SessionTime>(
+		std::chrono::duration<double>(config_.textureRepeatSeconds));
 	sessionConfig_.maxKbps = config_.maxKbps;
 	sessionConfig_.ipHeaderSize = dest->isV6() ? transport::kUdpIpv6Overhead : transport::kUdpIpv4Overhead;
 	/* Sealing adds 12 bytes: keep every sealed fragment within the 1200-byte datagram. */

@@ -34,6 +34,12 @@ struct SenderDaemonConfig {
 	unsigned redundancy = 3;
 	/* Lower the redundancy to 2 while receivers report under 2% loss. */
 	bool adaptiveRedundancy = true;
+	/*
+	 * The whole texture again this long after a pass (0: never), for late
+	 * joiners without a return path; skipped while a unicast destination
+	 * answers. Its share of a group's link is texture bytes * 8 / this.
+	 */
+	double textureRepeatSeconds = 10;
 	/* Base texture budget in bytes; 0 = chosen from maxKbps (none when unlimited). */
 	std::size_t textureBytes = 0;
 	/*
