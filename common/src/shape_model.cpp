@@ -429,7 +429,8 @@ std::vector<std::size_t> pointsOverBound(const PointResidual &residual, float bo
 Result<QuantisedShapeModel, ShapeModelError> quantiseShapeModel(const ShapeModel &model, const ShapeQuantisation &q)
 {
 	auto positive = [](float v) { return std::isfinite(v) && v > 0.0f; };
-	if (!positive(q.coefficientStep) || !positive(q.poseScaleStep) || !positive(q.translationStep))
+	if (!positive(q.coefficientStep) || !positive(q.poseScaleStep) || !positive(q.translationStep) || q.modeBits < 8 ||
+	    q.modeBits > 16)
 		return unexpected(ShapeModelError::BadOptions);
 	if (!consistent(model))
 		return unexpected(ShapeModelError::BadModel);
@@ -443,9 +444,12 @@ Result<QuantisedShapeModel, ShapeModelError> quantiseShapeModel(const ShapeModel
 	for (std::size_t j = 0; j < kShapeDims; ++j)
 		out.mean[j] = clampRound<int16_t>(model.mean[j] * kUnit, lo16, hi16);
 	for (std::size_t k = 0; k < model.modes.size(); ++k) {
+		/* Multiples of 2^(16 - modeBits), within int16 (the largest multiple below 2^15 at the top). */
+		const double unit = std::ldexp(1.0, 16 - q.modeBits);
+		const double hiMode = std::floor(hi16 / unit) * unit;
 		std::array<int16_t, kShapeDims> mode;
 		for (std::size_t j = 0; j < kShapeDims; ++j)
-			mode[j] = clampRound<int16_t>(model.modes[k][j] * kUnit, lo16, hi16);
+			mode[j] = static_cast<int16_t>(std::clamp(std::round(model.modes[k][j] * kUnit / unit) * unit, lo16, hiMode));
 		out.modes.push_back(mode);
 		const double step = q.mode == ShapeQuantisation::CoefficientStep::Pixels
 					    ? q.coefficientStep * std::sqrt(static_cast<double>(kFeaturePointCount)) /

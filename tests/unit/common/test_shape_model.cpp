@@ -310,6 +310,33 @@ TEST(ShapeModel, QuantisedSynthesisIsBitIdenticalAndClose)
 	}
 }
 
+TEST(ShapeModel, FewerModeBitsAreMultiplesAndStayClose)
+{
+	const ShapeModel truth = knownModel(8);
+	const auto learned = learnShapeModel(frames(truth, 200, 9), { .modes = 8 });
+	ASSERT_TRUE(learned);
+	ShapeQuantisation q;
+	q.coefficientStep = 0.25f;
+	const auto full = quantiseShapeModel(*learned, q);
+	q.modeBits = 10;
+	const auto ten = quantiseShapeModel(*learned, q);
+	ASSERT_TRUE(full && ten);
+	EXPECT_EQ(ten->mean, full->mean);
+	for (const auto &mode : ten->modes)
+		for (int16_t v : mode)
+			EXPECT_EQ(v % 64, 0);
+	std::mt19937 rng(21);
+	for (int i = 0; i < 20; ++i) {
+		const Sample s = sample(truth, rng);
+		const auto a = quantiseShapeFit(*full, *fitShapeModel(*dequantiseShapeModel(*full), s.points));
+		const auto b = quantiseShapeFit(*ten, *fitShapeModel(*dequantiseShapeModel(*ten), s.points));
+		ASSERT_TRUE(a && b);
+		EXPECT_LT(pointResidual(*synthesiseQuantised(*full, *a), *synthesiseQuantised(*ten, *b))->maxPx, 0.5f);
+	}
+	q.modeBits = 7;
+	EXPECT_EQ(quantiseShapeModel(*learned, q).error(), ShapeModelError::BadOptions);
+}
+
 TEST(ShapeModel, QuantisedSynthesisGoldenValue)
 {
 	/* One mode; hand-computed: shape_0 = 0.5 + 512 * 2^-10 * 0.5 = 0.75; x_0 = 400 * 0.75 + 10 * 0.5 = 305 px. */
@@ -348,6 +375,7 @@ TEST(ShapeModel, QuantisedSynthesisGoldenValue)
 	EXPECT_EQ((*points)[1], Point(105.0f, -2.0f));
 	EXPECT_EQ(quantisedShapeModelBytes(1), 569u);
 	EXPECT_EQ(quantisedShapeModelBytes(10), 285u + 2840u);
+	EXPECT_EQ(quantisedShapeModelBytes(16, 10), 285u + 16u * 179u);
 }
 
 TEST(ShapeModel, DegenerateInputsAreErrors)

@@ -134,9 +134,15 @@ std::vector<std::size_t> pointsOverBound(const PointResidual &residual, float bo
  * keyframe); the sender fits with dequantiseShapeModel() of it (float: the
  * fit need not be bit-exact, only the synthesis is).
  *
- * Wire size for K modes: 140 * 2 (mean) + K * 140 * 2 (modes) + K * 2
- * (coefficient steps) + K * 2 (sd) + 2 + 2 (pose steps) + 1 (K) bytes
- * = 285 + 284 K; serialising it is protocol/'s business.
+ * Mode values may be rounded to fewer bits (ShapeQuantisation::modeBits:
+ * multiples of 2^(16 - bits), so that b bits per value carry them); the mean
+ * always keeps 16 (it is scaled by the whole face, ~900 px per unit, so 2^-15
+ * is already ~0.03 px).
+ *
+ * Wire size for K modes of b bits: 140 * 2 (mean) + K * ceil(140 * b / 8)
+ * (modes) + K * 2 (coefficient steps) + K * 2 (sd) + 2 + 2 (pose steps) + 1
+ * (K) bytes = 285 + K * (4 + ceil(17.5 b)): 285 + 284 K at 16 bits, 285 +
+ * 179 K at 10. Serialising it is protocol/'s business.
  */
 inline constexpr int kModelFracBits = 15;       /* mean and modes: int16 in units of 2^-15 */
 inline constexpr int kCoefficientStepFracBits = 20; /* coefficient step: u16 in units of 2^-20 model-frame units */
@@ -164,8 +170,11 @@ struct QuantisedShapeModel {
 	uint16_t translationStep = 1024;
 };
 
-/* Wire size in bytes of a model with K modes (formula above). */
-constexpr std::size_t quantisedShapeModelBytes(std::size_t k) { return 285 + 284 * k; }
+/* Wire size in bytes of a model with K modes of modeBits bits (formula above). */
+constexpr std::size_t quantisedShapeModelBytes(std::size_t k, int modeBits = 16)
+{
+	return 285 + k * (4 + (kFeaturePointCount * 2 * static_cast<std::size_t>(modeBits) + 7) / 8);
+}
 
 /* How the sender chooses the steps (the results are what the model carries). */
 struct ShapeQuantisation {
@@ -179,12 +188,15 @@ struct ShapeQuantisation {
 	float poseScaleStep = 2.0f;
 	/* px; rounded to 1/1024 (the session's quant step). */
 	float translationStep = 1.0f;
+	/* Bits per mode value (8..16): mode values rounded to multiples of 2^(16 - modeBits). 10 costs < 0.01 px (docs/shape-model.md). */
+	int modeBits = 16;
 };
 
 /*
- * Rounds a learned model to the transmitted values. Errors: BadModel
- * (inconsistent sizes, K > kMaxShapeModes, a step that rounds to 0 or past
- * u16), BadOptions (a non-positive or non-finite step).
+ * Rounds a learned model to the transmitted values; a step that rounds to
+ * 0 or past u16 is clamped to 1..65535. Errors: BadModel (inconsistent sizes,
+ * K > kMaxShapeModes, a non-finite value, Pixels steps without a reference
+ * scale), BadOptions (a non-positive or non-finite step, modeBits outside 8..16).
  */
 Result<QuantisedShapeModel, ShapeModelError> quantiseShapeModel(const ShapeModel &model, const ShapeQuantisation &q);
 
