@@ -192,7 +192,9 @@ int main(int argc, char **argv)
 	const std::vector<std::size_t> ks = quick ? std::vector<std::size_t>{ 4, 10 } : std::vector<std::size_t>{ 4, 6, 8, 10, 12, 16, 20 };
 	const std::vector<double> windows = quick ? std::vector<double>{ 1, 0 } : std::vector<double>{ 1, 2, 4, 0 };
 	const std::vector<StepSet> steps = stepSets(quick);
-	const common::ShapeQuantisation defaultQ = steps.size() > 4 ? steps[4].q : steps[0].q; /* c0.5px t0.5/ab2 */
+	/* The recommended steps (c0.25px_t0.5_ab2, or the quick run's first): the model behind the fit tables and the per-clip table. */
+	const StepSet &recommended = steps.size() > 1 ? steps[1] : steps[0];
+	const common::ShapeQuantisation defaultQ = recommended.q;
 
 	json out;
 	out["settings"] = { { "smooth", smooth }, { "keyframes", keyframeMode }, { "report_k", reportK },
@@ -269,7 +271,7 @@ int main(int argc, char **argv)
 			lo.modes = reportK;
 			if (const auto m = common::learnShapeModel(tools::trainingFrames(t, 0), lo))
 				for (int bits : { 8, 10, 12, 16 }) {
-					common::ShapeQuantisation q = steps.size() > 1 ? steps[1].q : steps[0].q;
+					common::ShapeQuantisation q = recommended.q;
 					q.modeBits = bits;
 					const auto qm = common::quantiseShapeModel(*m, q);
 					const auto c = qm ? tools::codeKeyframes(*qm, t, keys)
@@ -470,12 +472,12 @@ int main(int argc, char **argv)
 			}
 	}
 
-	fmt::print("\n## Per clip: K {}, window {}, steps {}\n\n", reportK, windowName(reportWindow), steps.size() > 4 ? steps[4].name : steps[0].name);
+	fmt::print("\n## Per clip: K {}, window {}, steps {}\n\n", reportK, windowName(reportWindow), recommended.name);
 	fmt::print("| clip | frames | kf/s | fit p99 px (% IOD) | decoded p99 px | payload B | kbit/s +28 B | K for 95/98/99% |\n"
 		   "|---|---|---|---|---|---|---|---|\n");
 	for (const json &cj : perClip) {
 		const std::string key = windowName(reportWindow) + "_K" + std::to_string(reportK);
-		const std::string sname = steps.size() > 4 ? steps[4].name : steps[0].name;
+		const std::string sname = recommended.name;
 		if (!cj.contains("coding") || !cj["coding"].contains(key))
 			continue;
 		const json &f = cj["fit"][key];
@@ -609,7 +611,7 @@ int main(int argc, char **argv)
 	}
 
 	fmt::print("\n## Precision of the transmitted modes (mean int16): decoded keyframe p99 px, K {}, whole-clip model, steps {}\n\n"
-		   "| bits | 8 | 10 | 12 | 16 |\n|---|---|---|---|---|\n| mean over clips |", reportK, steps.size() > 1 ? steps[1].name : steps[0].name);
+		   "| bits | 8 | 10 | 12 | 16 |\n|---|---|---|---|---|\n| mean over clips |", reportK, recommended.name);
 	for (const char *b : { "8", "10", "12", "16" })
 		fmt::print(" {:.3f} |", meanAt(perClip, json::json_pointer(std::string("/mode_bits/") + b)));
 	fmt::print("\n");
