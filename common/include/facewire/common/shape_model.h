@@ -26,8 +26,9 @@ namespace facewire::common {
  *     points = pose(mean + sum_k c_k * mode_k)
  *
  * with pose a SimilarityTransform (x' = a x - b y + tx, y' = b x + a y + ty):
- * s = sqrt(a^2 + b^2) is px per unit of the model frame (about 600 for a face
- * 100 px between the eyes), atan2(b, a) the head's roll in the image.
+ * s = sqrt(a^2 + b^2) is px per unit of the model frame (about 7.5 x the
+ * inter-ocular distance: ~900 for the clips' 110-130 px), atan2(b, a) the
+ * head's roll in the image.
  * Coefficients c_k are in model-frame units; a step of c_k by d moves the
  * points by s * d * |mode_k| = s * d px in total (the mode has unit norm), so
  * by s * d / sqrt(70) px RMS per point.
