@@ -48,7 +48,18 @@ int main(int argc, char **argv)
 	app.add_option("--texture-repeat", cfg.textureRepeatSeconds,
 		       "Send the whole texture again this many seconds after a pass, for late joiners without a return path "
 		       "(0: never; a multicast group's share is texture bytes * 8 / this)")
-		->check(CLI::Range(0.0, 3600.0))->capture_default_str();
+		->check(CLI::Validator(
+			[](std::string &v) {
+				/* A pass right after a pass would be a flood of our own making: 0 (never) or at least a second. */
+				double s = -1;
+				try {
+					s = std::stod(v);
+				} catch (...) {
+				}
+				return s == 0 || (s >= 1 && s <= 3600) ? std::string() : "must be 0 (never) or 1 to 3600 seconds";
+			},
+			"0 or 1..3600"))
+		->capture_default_str();
 	app.add_option("--texture-bytes", cfg.textureBytes,
 		       "Base texture budget in bytes (0: half of what --max-kbps carries in 3 s; none when unlimited)")
 		->capture_default_str();

@@ -232,6 +232,7 @@ TEST(Daemons, BadArgumentsAreClearErrors)
 	EXPECT_EQ(code("facewire-sender", { "--input", "v4l2:/dev/video0", "--dest", "udp://127.0.0.1:9", "--camera-size", "big" }), 2);
 	EXPECT_EQ(code("facewire-sender", { "--input", "v4l2:/dev/video0", "--dest", "udp://127.0.0.1:9", "--camera-format", "rgb" }), 2);
 	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--texture-repeat", "-1" }), 2);
+	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--texture-repeat", "0.001" }), 2);
 	{
 		const fs::path log = scratch() / "list.log", out = scratch() / "list.out";
 		Process list("facewire-sender", { "--list-devices" }, log.string(), out.string());
