@@ -43,6 +43,10 @@ int main(int argc, char **argv)
 		->check(CLI::NonNegativeNumber)->capture_default_str();
 	app.add_option("--redundancy", cfg.redundancy, "The most keyframe records per datagram (the new one and those before it)")
 		->check(CLI::Range(1, 8))->capture_default_str();
+	app.add_option("--max-delay-ms", cfg.maxDelayMs,
+		       "Hold a keyframe up to this long to share a datagram with the next: fewer datagrams, fewer header bytes "
+		       "(receivers need --jitter-ms raised by as much)")
+		->check(CLI::Range(0, 1000))->capture_default_str();
 	app.add_flag("!--fixed-redundancy", cfg.adaptiveRedundancy,
 		     "Always send --redundancy records (default: 2 while receivers report under 2% loss)");
 	app.add_option("--texture-repeat", cfg.textureRepeatSeconds,

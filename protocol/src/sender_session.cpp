@@ -74,6 +74,7 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 	stats_.redundancy = config_.redundancy;
 	lowLossSince_ = kNever;
 	keyframes_.clear();
+	sentGroups_.clear();
 	peers_.clear();
 	window_.clear();
 	windowSum_ = 0;
@@ -259,6 +260,7 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 	std::vector<Outgoing> out;
 	if (!running_)
 		return out;
+	lastPoll_ = std::max(lastPoll_, now);
 	expirePeers(now);
 	/* The rate's wake-ups count from this poll: one that found the link full is not asked again at once. */
 	refill(now);
@@ -271,7 +273,11 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		nextSession_ = now + (answered ? config_.sessionRepeatHandshaken : config_.sessionRepeat);
 	}
 
-	while (!keyframes_.empty()) {
+	if (config_.maxDelay.count() > 0) {
+		if (keyframesDue(now))
+			sendHeldKeyframes(out, now, Lane::Priority);
+	}
+	while (config_.maxDelay.count() == 0 && !keyframes_.empty()) {
 		const SendVerdict v = trySend(out, Message{ keyframes_.front().message }, std::nullopt, Lane::Priority, now);
 		if (v == SendVerdict::EncodeFailed) {
 			keyframes_.pop_front();
@@ -403,15 +409,84 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 	return out;
 }
 
+/* Held long enough, or enough held that the next would not fit beside their redundancy. */
+bool SenderSession::keyframesDue(SessionTime now) const
+{
+	if (keyframes_.empty())
+		return false;
+	return now >= keyframes_.front().pushed + config_.maxDelay || keyframes_.size() >= kMaxRecords / 2;
+}
+
+/*
+ * The held keyframes in one datagram, newest first, then the new records of
+ * the datagrams before it while they fit (records and size): what one lost
+ * datagram held arrives with the next.
+ */
+void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime now, Lane lane)
+{
+	while (!keyframes_.empty()) {
+		/* As many held as fit with none of the redundancy (a run of intra records may not all fit). */
+		std::vector<CodedKeyframe> fresh;
+		for (auto it = keyframes_.rbegin(); it != keyframes_.rend(); ++it)
+			if (!it->message.records.empty())
+				fresh.push_back(it->message.records.front());
+		std::vector<CodedKeyframe> redundant;
+		const std::size_t groups = encoder_.redundancy() > 0 ? encoder_.redundancy() - 1 : 0;
+		for (std::size_t g = 0; g < std::min(groups, sentGroups_.size()); g++)
+			for (const CodedKeyframe &r : sentGroups_[g])
+				if (fresh.size() + redundant.size() < kMaxRecords)
+					redundant.push_back(r);
+		std::size_t take = fresh.size();
+		SendVerdict v = SendVerdict::EncodeFailed;
+		while (take > 0) {
+			KeyframeMessage m{ params_.pointCount, {} };
+			/* The oldest `take` held (the front of the queue) and the redundancy: fewer of it first, then fewer held. */
+			m.records.assign(fresh.end() - static_cast<std::ptrdiff_t>(take), fresh.end());
+			m.records.insert(m.records.end(), redundant.begin(), redundant.end());
+			v = trySend(out, Message{ m }, std::nullopt, lane, now);
+			if (v != SendVerdict::EncodeFailed)
+				break;
+			if (!redundant.empty())
+				redundant.pop_back();
+			else
+				take--;
+		}
+		if (v == SendVerdict::EncodeFailed) {
+			/* Not even one alone: the record cannot go (it never could in v1 either). */
+			keyframes_.pop_front();
+			continue;
+		}
+		if (v != SendVerdict::Sent)
+			return;
+		const std::size_t size = out.back().bytes.size();
+		lastKeyframeSize_ = std::max(lastKeyframeSize_, size);
+		keyframesSized_++;
+		meanKeyframeSize_ += (double(size) - meanKeyframeSize_) / double(std::min<uint64_t>(keyframesSized_, 64));
+		std::vector<CodedKeyframe> group(fresh.end() - static_cast<std::ptrdiff_t>(take), fresh.end());
+		sentGroups_.push_front(std::move(group));
+		while (sentGroups_.size() > kMaxRecords)
+			sentGroups_.pop_back();
+		for (std::size_t i = 0; i < take; i++) {
+			stats_.maxKeyframeDelay = std::max(stats_.maxKeyframeDelay, now - keyframes_.front().pushed);
+			stats_.keyframesSent++;
+			keyframes_.pop_front();
+		}
+	}
+}
+
 std::vector<Outgoing> SenderSession::stop(SessionTime now, ByeReason reason)
 {
 	std::vector<Outgoing> out;
 	if (!running_)
 		return out;
+	/* Keyframes still held for company go now, before the BYE that names the last of them. */
+	if (config_.maxDelay.count() > 0)
+		sendHeldKeyframes(out, now, Lane::Unpaced);
 	/* BYE is not paced: it is tiny and the last thing sent. */
 	(void)trySend(out, Message{ Bye{ lastFrame_, reason } }, std::nullopt, Lane::Unpaced, now);
 	running_ = false;
 	keyframes_.clear();
+	sentGroups_.clear();
 	peers_.clear();
 	return out;
 }
@@ -428,9 +503,24 @@ SessionTime SenderSession::nextWakeup() const
 	t = std::min(t, nextPass_);
 	/* Blocked by the rate: when tokens have come back or the window moved on. */
 	SessionTime rateWake = refilled_ + std::chrono::milliseconds(5);
-	if (!window_.empty())
-		rateWake = std::min(rateWake, window_.front().sent + kRateWindow);
-	bool pending = !keyframes_.empty() || passIndex_.has_value();
+	/* The oldest entry still in the window at the last poll (older ones are gone, whether popped yet or not). */
+	for (const auto &w : window_)
+		if (w.sent + kRateWindow > lastPoll_) {
+			rateWake = std::min(rateWake, w.sent + kRateWindow);
+			break;
+		}
+	/*
+	 * Keyframes held for company wake the sender when their time is up;
+	 * once it is (the last poll found them due), they wait only for the rate.
+	 */
+	bool holding = false;
+	if (config_.maxDelay.count() > 0 && !keyframes_.empty() && keyframes_.size() < kMaxRecords / 2) {
+		const SessionTime due = keyframes_.front().pushed + config_.maxDelay;
+		holding = due > lastPoll_;
+		if (holding)
+			t = std::min(t, due);
+	}
+	bool pending = (!keyframes_.empty() && !holding) || passIndex_.has_value();
 	for (const auto &[id, p] : peers_) {
 		pending = pending || !p.repairQueue.empty() || p.wantSession;
 		/* Its gap, or the rate or its share if that is what held it back. */

@@ -181,6 +181,7 @@ int SenderDaemon::setUp()
 	sessionConfig_.groupDestination = dest->kind == transport::TransportKind::UdpMulticast;
 	sessionConfig_.redundancy = config_.redundancy;
 	sessionConfig_.adaptiveRedundancy = config_.adaptiveRedundancy;
+	sessionConfig_.maxDelay = std::chrono::milliseconds(config_.maxDelayMs);
 	/*
 	 * A unicast receiver that answers asks for SESSION when it needs it:
 	 * once one has, the repeats can be sparse. A multicast group may hold

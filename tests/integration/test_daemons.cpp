@@ -233,6 +233,7 @@ TEST(Daemons, BadArgumentsAreClearErrors)
 	EXPECT_EQ(code("facewire-sender", { "--input", "v4l2:/dev/video0", "--dest", "udp://127.0.0.1:9", "--camera-format", "rgb" }), 2);
 	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--texture-repeat", "-1" }), 2);
 	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--texture-repeat", "0.001" }), 2);
+	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--max-delay-ms", "1001" }), 2);
 	{
 		const fs::path log = scratch() / "list.log", out = scratch() / "list.out";
 		Process list("facewire-sender", { "--list-devices" }, log.string(), out.string());
@@ -349,6 +350,27 @@ TEST(Daemons, ReceiverAndSenderRestartsRecover)
 	EXPECT_LT(t[0]["first_frame_s"].get<double>(), 1.0) << t.dump();
 	ASSERT_FALSE(t[1]["first_frame_s"].is_null()) << t.dump();
 	EXPECT_LT(t[1]["first_frame_s"].get<double>() - t[1]["heard_s"].get<double>(), 1.0) << t.dump();
+}
+
+TEST(Daemons, KeyframesSharingDatagramsAllArrive)
+{
+	REQUIRE_CLIP();
+	const int port = freePort();
+	const std::string addr = "udp://127.0.0.1:" + std::to_string(port);
+	const fs::path txStats = scratch() / "held-tx.json";
+	/* Held up to 300 ms for company: the receiver's playout delay grows by as much. */
+	const PairRun r = runPair("held", addr, addr, { "--jitter-ms", "325" },
+				  { "--frames", "120", "--max-delay-ms", "300", "--stats-json", txStats.string() });
+	ASSERT_EQ(r.senderCode, 0);
+	ASSERT_EQ(r.receiverCode, 0);
+	const json tx = readJson(txStats);
+	const int keyframes = tx["keyframes"].get<int>();
+	EXPECT_EQ(static_cast<int>(r.out.frames.size()), tx["frames"].get<int>());
+	EXPECT_EQ(r.rxStats["keyframes"]["received"].get<int>(), keyframes);
+	EXPECT_EQ(r.rxStats["keyframes"]["lost"].get<int>(), 0);
+	/* Keyframes 2-5 frames (67-167 ms) apart, held up to 300 ms: two or three to a datagram. */
+	EXPECT_LT(tx["sent"]["keyframe"]["datagrams"].get<int>(), keyframes * 6 / 10) << tx.dump();
+	EXPECT_LE(tx["max_keyframe_delay_ms"].get<double>(), 300.0 + 20.0 * timingSlack());
 }
 
 TEST(Daemons, SixteenKbitLinkTextureInSecondsKeyframesKeepFlowing)

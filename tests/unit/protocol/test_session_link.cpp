@@ -868,3 +868,80 @@ TEST(SessionLink, RateNeverExceededKeyframesKeepFlowing)
 	EXPECT_EQ(sent[MessageType::Keyframe].wireBytes,
 		  sent[MessageType::Keyframe].bytes + kUdpIpv4HeaderSize * sent[MessageType::Keyframe].datagrams);
 }
+
+namespace {
+
+struct HeldRun {
+	std::size_t keyframeDatagrams = 0, keyframeWireBytes = 0, missing = 0, wakeupsInPast = 0;
+	uint64_t lost = 0;
+	SessionTime maxDelay{ 0 };
+	bool lastArrived = false;
+};
+
+/* Keyframes every 60 ms (the paper's ~2-5 frame gaps at 30 fps) for 12 s through a lossy link. */
+HeldRun runHeld(SessionTime maxDelay, double loss, uint32_t seed)
+{
+	SenderConfig sc = senderConfig(0x4e1d);
+	sc.maxDelay = maxDelay;
+	Link link(sc, {}, { loss, 0.02, 20ms }, { loss, 0.02, 20ms }, seed);
+	link.periodMs = 60;
+	EXPECT_TRUE(link.sender.start(baseParams(), makeTexture(4000, seed), 0us).ok());
+	HeldRun r;
+	SessionTime t = 0us;
+	for (; t < 12s; t += 1ms) {
+		if ((t.count() / 1000) % link.periodMs == 0) {
+			KeyframeRecord rec = makeRecord(link.nextFrame, link.rng);
+			link.nextFrame += 2;
+			EXPECT_TRUE(link.sender.pushKeyframe(rec, t).ok());
+			link.pushed[rec.frame] = rec;
+		}
+		link.step(t);
+		r.wakeupsInPast += link.sender.nextWakeup() <= t;
+	}
+	/* The end of the input: what is still held goes before the BYE. */
+	for (auto &o : link.sender.stop(t))
+		link.downPipe.send(std::move(o.bytes), t);
+	for (SessionTime e = t; e < t + 200ms; e += 1ms)
+		link.step(e);
+	for (const auto &[frame, rec] : link.pushed) {
+		auto it = link.records.find(frame);
+		if (it == link.records.end() || it->second != rec)
+			r.missing += frame + 12 < link.nextFrame ? 1 : 0;
+	}
+	r.lastArrived = link.records.count(link.nextFrame - 2) > 0;
+	const auto &kf = link.sender.stats().sent[MessageType::Keyframe];
+	r.keyframeDatagrams = kf.datagrams;
+	r.keyframeWireBytes = kf.wireBytes;
+	r.lost = link.receiver.stats().keyframesLost;
+	r.maxDelay = link.sender.stats().maxKeyframeDelay;
+	return r;
+}
+
+} /* namespace */
+
+TEST(SessionLink, KeyframesShareDatagramsWithinMaxDelay)
+{
+	const HeldRun alone = runHeld(0ms, 0.0, 41), held = runHeld(100ms, 0.0, 41);
+	EXPECT_EQ(alone.missing, 0u);
+	EXPECT_EQ(held.missing, 0u);
+	EXPECT_TRUE(held.lastArrived);
+	/* 60 ms apart, held up to 100 ms: two to a datagram. */
+	EXPECT_LT(held.keyframeDatagrams, alone.keyframeDatagrams * 6 / 10);
+	EXPECT_LT(held.keyframeWireBytes, alone.keyframeWireBytes * 9 / 10);
+	EXPECT_LE(held.maxDelay, 100ms);
+	EXPECT_EQ(held.wakeupsInPast, 0u);
+	EXPECT_EQ(alone.wakeupsInPast, 0u);
+	RecordProperty("keyframe_wire_bytes_alone", std::to_string(alone.keyframeWireBytes));
+	RecordProperty("keyframe_wire_bytes_held", std::to_string(held.keyframeWireBytes));
+}
+
+TEST(SessionLink, HeldKeyframesSurviveTenPercentLoss)
+{
+	/* The redundancy is the new records of the datagrams before: a lost datagram's keyframes come with the next. */
+	for (uint32_t seed : { 43u, 44u, 45u }) {
+		const HeldRun r = runHeld(100ms, 0.10, seed);
+		EXPECT_EQ(r.missing, 0u) << seed;
+		EXPECT_EQ(r.lost, 0u) << seed;
+		EXPECT_EQ(r.wakeupsInPast, 0u) << seed;
+	}
+}

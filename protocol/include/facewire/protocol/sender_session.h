@@ -91,6 +91,16 @@ struct SenderConfig {
 	uint32_t handshakeEchoWindow = 1u << 16;
 	/* Keyframe datagrams waiting for the rate limit; older ones are dropped beyond it. */
 	std::size_t keyframeQueue = 8;
+	/*
+	 * Several keyframes per datagram: a new keyframe waits up to this long
+	 * for others to share its datagram (0: each goes alone, at once). The
+	 * datagram then carries the new ones and, as redundancy, the new ones
+	 * of the redundancy - 1 datagrams before it (as many as fit in
+	 * kMaxRecords), so a loss costs nothing as before. Saves the 48 bytes
+	 * of headers a datagram costs (UDP/IPv4, ours, point count and frame);
+	 * receivers need that much more playout delay (--jitter-ms).
+	 */
+	SessionTime maxDelay{ 0 };
 	/* REQUEST intra is honoured at most this often, whoever asks (intra records cost ~2x). */
 	SessionTime intraRequestGap = std::chrono::seconds(1);
 	/* The least gap between two challenge replies to one unproven peer. */
@@ -296,6 +306,11 @@ private:
 		SessionTime pushed;
 	};
 	std::deque<QueuedKeyframe> keyframes_;
+	/* maxDelay > 0: the new records of the last datagrams sent, newest first (the next one's redundancy). */
+	std::deque<std::vector<CodedKeyframe>> sentGroups_;
+	SessionTime lastPoll_{ 0 };
+	bool keyframesDue(SessionTime now) const;
+	void sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime now, Lane lane);
 
 	SessionTime nextSession_{ 0 };
 	SessionTime lastSession_{ INT64_MIN / 2 };

@@ -34,6 +34,8 @@ struct SenderDaemonConfig {
 	unsigned redundancy = 3;
 	/* Lower the redundancy to 2 while receivers report under 2% loss. */
 	bool adaptiveRedundancy = true;
+	/* A keyframe waits up to this long to share a datagram with the next (0: none; receivers add it to --jitter-ms). */
+	int maxDelayMs = 0;
 	/*
 	 * The whole texture again this long after a pass (0: never), for late
 	 * joiners without a return path; skipped while a unicast destination
