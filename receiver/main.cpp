@@ -1,6 +1,8 @@
 /* SPDX-License-Identifier: MIT */
 /* facewire-receiver: command line and config file; the work is in receiver_daemon.cpp. */
 #include <CLI/CLI.hpp>
+
+#include "facewire/common/finite_range.h"
 #include <opencv2/core/utility.hpp>
 
 #include "facewire/common/log.h"
@@ -27,17 +29,17 @@ int main(int argc, char **argv)
 	app.add_option("--key-env", cfg.keyEnv, "Name of an environment variable holding the key in hex");
 	app.add_option("--stats-json", cfg.statsJson, "Write counters here at exit");
 	app.add_option("--jitter-ms", cfg.jitterMs, "Playout delay beyond the lookahead, for network jitter")
-		->check(CLI::Range(0.0, 5000.0))->capture_default_str();
+		->check(common::finiteRange(0.0, 5000.0))->capture_default_str();
 	app.add_flag("!--no-return-path", cfg.returnPath, "Never send to the sender (multicast without a way back)");
 	app.add_option("--mesh", cfg.mesh, "builtin or candide3")->check(CLI::IsMember({ "builtin", "candide3" }))->capture_default_str();
 	app.add_option("--candide", cfg.candidePath, "CANDIDE-3 .wfm file (with --mesh candide3)");
 	app.add_option("--stats-interval", cfg.statsIntervalSeconds, "Seconds between stats lines (0: none)")
-		->check(CLI::NonNegativeNumber)->capture_default_str();
+		->check(common::finiteNonNegative())->capture_default_str();
 	app.add_option("--max-pixels", cfg.maxPixels, "Refuse a session of more pixels than this (width x height)")
 		->check(CLI::Range(uint64_t{ 1 }, uint64_t{ 65535 } * 65535))->capture_default_str();
 	app.add_option("--max-clock-skew", cfg.maxClockSkewSeconds,
 		       "Secure mode without a return path: seconds a new sender's clock may differ from ours")
-		->check(CLI::Range(0.1, 86400.0))->capture_default_str();
+		->check(common::finiteRange(0.1, 86400.0))->capture_default_str();
 	app.add_option("--log-level", logLevel, "trace, debug, info, warn, error, off")->capture_default_str();
 	try {
 		app.parse(argc, argv);

@@ -106,15 +106,20 @@ void ReceiverCore::drain()
 	}
 	if (!done)
 		return;
-	if (CoreClock::now() >= *drainUntil_)
-		FW_LOG(Proto, warn, "BYE: stopped draining after {} s, frames from {} on not shown",
-		       std::chrono::duration_cast<std::chrono::seconds>(kMaxDrain).count(), playout_.nextFrame());
+	if (CoreClock::now() >= *drainUntil_ && playout_.nextFrame() >= 0 && playout_.nextFrame() <= *byeFrame_) {
+		unshownAtBye_ = static_cast<uint64_t>(*byeFrame_ - playout_.nextFrame() + 1);
+		FW_LOG(Proto, warn, "BYE: stopped draining after {} s, frames {} to {} not shown",
+		       std::chrono::duration_cast<std::chrono::seconds>(kMaxDrain).count(), playout_.nextFrame(), *byeFrame_);
+	}
 	close();
 	finished_ = true;
 }
 
 void ReceiverCore::pollSession(CoreClock::time_point now, CoreStep &step)
 {
+	/* Draining after the BYE: no takeover or new session may reset what is left to show. */
+	if (drainUntil_)
+		return;
 	auto polled = session_.poll(sessionTime(now));
 	for (const auto &e : polled.events)
 		handle(e, now, step);
@@ -155,6 +160,9 @@ void ReceiverCore::renderDue(CoreClock::time_point now, CoreStep &step)
 
 CoreClock::time_point ReceiverCore::nextWakeup(CoreClock::time_point now) const
 {
+	/* Finished: nothing to do, whatever timers the session still holds (the daemon stops). */
+	if (finished_)
+		return now + kMaxSleep;
 	if (drainUntil_)
 		return now;
 	CoreClock::time_point wake = now + kMaxSleep;
@@ -248,6 +256,9 @@ void ReceiverCore::onSessionStarted(const proto::SessionStarted &s, CoreClock::t
 void ReceiverCore::handle(const proto::ReceiverEvent &event, CoreClock::time_point now, CoreStep &step)
 {
 	(void)step;
+	/* The events after the BYE in the same batch (a takeover, a held datagram) are the session's past. */
+	if (drainUntil_)
+		return;
 	if (const auto *s = std::get_if<proto::SessionStarted>(&event)) {
 		onSessionStarted(*s, now);
 	} else if (const auto *t = std::get_if<proto::TextureComplete>(&event)) {
@@ -428,7 +439,8 @@ nlohmann::json ReceiverCore::statsJson() const
 			   { "lost", s.keyframesLost } };
 	j["frames"] = { { "rendered", framesRendered_ }, { "reconstructed", reconstructed_ },
 			{ "interpolated", framesInterpolated_ }, { "held", framesHeld_ },
-			{ "without_texture", framesNoTexture_ }, { "skipped", playout_.skipped() } };
+			{ "without_texture", framesNoTexture_ }, { "skipped", playout_.skipped() },
+			{ "unshown_at_bye", unshownAtBye_ } };
 	j["texture_ms"] = s.textureTime ? nlohmann::json(static_cast<double>(s.textureTime->count()) / 1000.0)
 					: nlohmann::json(nullptr);
 	j["nacks_sent"] = s.nacksSent;

@@ -83,12 +83,13 @@ proto::SessionParams params(uint16_t w, uint16_t h, proto::TextureCodec codec = 
 /* A sender streaming the clip face, nodding, and a core receiving it over a 1 ms link. */
 struct Pair {
 	explicit Pair(std::vector<uint8_t> texture, uint32_t id = 0x5e55, cv::Size size = { 512, 512 },
-		      proto::TextureCodec codec = proto::TextureCodec::Jpeg, bool exitAfterBye = false)
+		      proto::TextureCodec codec = proto::TextureCodec::Jpeg, bool exitAfterBye = false, bool returnPath = true)
 		: sender(senderConfig(id))
 	{
 		receiver::ReceiverCoreConfig cc;
 		cc.session.challengeKey = proto::TokenKey{ 3 };
 		cc.exitAfterBye = exitAfterBye;
+		cc.session.returnPath = returnPath;
 		std::vector<std::unique_ptr<receiver::FrameSink>> sinks;
 		sinks.push_back(std::make_unique<CountingSink>(log));
 		core = std::make_unique<receiver::ReceiverCore>(cc, std::move(sinks), t0);
@@ -313,6 +314,58 @@ TEST(ReceiverCore, AByeDrainsABacklogTickByTickThenFinishes)
 	EXPECT_EQ(p.log.frames.size(), last + 1u);
 	EXPECT_EQ(p.log.closes, 1);
 	EXPECT_EQ(p.core->statsJson()["frames"]["without_texture"].get<int>(), 0);
+}
+
+/* Found in review: a newcomer proven by the time the BYE came took over in the same call, and the backlog went. */
+TEST(ReceiverCore, ATakeoverAtTheByeCannotThrowTheDrainAway)
+{
+	for (const bool returnPath : { true, false }) {
+		Pair p(jpeg({ 512, 512 }), 0x5e55, { 512, 512 }, proto::TextureCodec::Jpeg, true, returnPath);
+		p.holdTexture = true;
+		p.run(0us, 3s);
+		ASSERT_FALSE(p.held.empty());
+		const uint32_t last = p.frame - 3;
+		/* Another host says hello from its own address and answers our challenge, then sends a SESSION. */
+		uint32_t seq = 100;
+		auto hello = [&](proto::SessionTime t) {
+			proto::Heartbeat h;
+			h.role = proto::PeerRole::Sender;
+			h.challenge = 0x77;
+			auto step = p.core->onDatagram(kAttacker, datagram(0xbad, seq++, proto::Message{ h }), t0 + t);
+			for (const auto &o : step.send)
+				if (o.to && *o.to == kAttacker)
+					if (auto d = proto::decodeDatagram(o.bytes))
+						if (auto *r = std::get_if<proto::Heartbeat>(&d->message); r && r->challenge) {
+							proto::Heartbeat e;
+							e.role = proto::PeerRole::Sender;
+							e.response = r->challenge;
+							e.challenge = 0x77;
+							(void)p.core->onDatagram(kAttacker, datagram(0xbad, seq++, proto::Message{ e }), t0 + t);
+						}
+		};
+		hello(2900ms);
+		hello(2990ms);
+		proto::SessionParams sp = params(64, 64);
+		sp.textureSize = 100;
+		sp.fragmentSize = 100;
+		sp.fragmentCount = 1;
+		(void)p.core->onDatagram(kAttacker, datagram(0xbad, seq++, proto::Message{ sp }), t0 + 2995ms);
+		p.holdTexture = false;
+		for (const auto &d : p.held)
+			p.deliver(d, 3s);
+		for (const auto &o : p.sender.stop(3s))
+			p.deliver(o.bytes, 3s);
+		int ticks = 0;
+		for (auto t = 3s + 1ms; !p.finished && ticks < 1000; t += 1ms, ticks++)
+			p.finished = p.core->tick(t0 + t).finished;
+		EXPECT_TRUE(p.finished) << returnPath;
+		EXPECT_EQ(p.log.frames.size(), last + 1u) << returnPath;
+		for (const cv::Size &s : p.log.frames)
+			EXPECT_EQ(s, cv::Size(512, 512));
+		EXPECT_EQ(p.core->statsJson()["frames"]["unshown_at_bye"].get<int>(), 0);
+		/* Finished: it asks for no more wake-ups than an idle one. */
+		EXPECT_GT(p.core->nextWakeup(t0 + 4s), t0 + 4s);
+	}
 }
 
 TEST(ReceiverCore, RepliesGoToTheLiveSenderAndGarbageGetsNothing)

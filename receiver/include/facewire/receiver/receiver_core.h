@@ -130,6 +130,8 @@ private:
 	uint64_t framesRendered_ = 0, framesInterpolated_ = 0, framesHeld_ = 0, framesNoTexture_ = 0;
 	uint64_t sessions_ = 0, openErrors_ = 0, sinkErrors_ = 0, texturesRefused_ = 0;
 	uint64_t reconstructed_ = 0;
+	/* Frames up to the BYE's last that the drain's deadline left unshown. */
+	uint64_t unshownAtBye_ = 0;
 	common::Histogram renderMs_{ 0.05, 200.0 };
 
 	std::optional<protocol::ClockReport> clock_;
