@@ -500,7 +500,9 @@ SessionTime SenderSession::nextWakeup() const
 		t = std::min(t, lastSent_ + config_.heartbeatInterval);
 	if (clockTime_ != 0 && config_.clockReportInterval.count() > 0)
 		t = std::min(t, lastClockReport_ + (clockSlipped_ ? slipInterval() : clockInterval()));
-	t = std::min(t, nextPass_);
+	/* Between passes only: during one (nextPass_ is then the past) the rate wakes it. */
+	if (!passIndex_)
+		t = std::min(t, nextPass_);
 	/* Blocked by the rate: when tokens have come back or the window moved on. */
 	SessionTime rateWake = refilled_ + std::chrono::milliseconds(5);
 	/* The oldest entry still in the window at the last poll (older ones are gone, whether popped yet or not). */

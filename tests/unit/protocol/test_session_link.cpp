@@ -945,3 +945,28 @@ TEST(SessionLink, HeldKeyframesSurviveTenPercentLoss)
 		EXPECT_EQ(r.wakeupsInPast, 0u) << seed;
 	}
 }
+
+TEST(SessionLink, NextWakeupIsAheadDuringRepeatedPassesToAGroup)
+{
+	/* Found in review: a repeat pass held back by the rate kept its start time as the wake-up, and the sender spun. */
+	for (const SessionTime maxDelay : { 0ms, 100ms }) {
+		SenderConfig sc = senderConfig(0x51ef);
+		sc.maxKbps = 32;
+		sc.groupDestination = true;
+		sc.textureRepeat = 2s;
+		sc.maxDelay = maxDelay;
+		Link link(sc, {}, {}, {}, 31);
+		ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 32), 0us).ok());
+		std::size_t wakeupsInPast = 0;
+		for (SessionTime t = 0us; t < 15s; t += 1ms) {
+			if ((t.count() / 1000) % 150 == 0) {
+				ASSERT_TRUE(link.sender.pushKeyframe(makeRecord(link.nextFrame, link.rng), t).ok());
+				link.nextFrame += 3;
+			}
+			link.step(t);
+			wakeupsInPast += link.sender.nextWakeup() <= t;
+		}
+		EXPECT_EQ(wakeupsInPast, 0u) << maxDelay.count();
+		EXPECT_GE(link.sender.stats().texturePasses, 3u) << maxDelay.count();
+	}
+}
