@@ -1,6 +1,8 @@
 /* SPDX-License-Identifier: MIT */
 /* facewire-sender: command line and config file; the work is in sender_daemon.cpp. */
 #include <CLI/CLI.hpp>
+
+#include "facewire/common/finite_range.h"
 #include <opencv2/core/utility.hpp>
 
 #include <cstdio>
@@ -35,12 +37,12 @@ int main(int argc, char **argv)
 	app.add_flag("--list-devices", listDevices, "List the V4L2 and libcamera cameras with their modes, and exit");
 	app.add_option("--camera-size", cameraSize, "Camera mode to ask for, WIDTHxHEIGHT (default 640x480; the closest is taken)");
 	app.add_option("--camera-fps", cameraFps, "Camera frame rate to ask for (default 30; the closest is taken)")
-		->check(CLI::Range(1.0, 240.0));
+		->check(common::finiteRange(1.0, 240.0));
 	app.add_option("--camera-format", cameraFormat, "Camera pixel format: yuyv, nv12 or mjpeg (default: the camera's best)")
 		->check(CLI::IsMember({ "yuyv", "nv12", "mjpeg" }));
 	app.add_option("--frames,-n", cfg.maxFrames, "Stop after this many frames (0: all)")->check(CLI::NonNegativeNumber);
 	app.add_option("--max-kbps", cfg.maxKbps, "Link rate including UDP/IP headers (0: unlimited)")
-		->check(CLI::NonNegativeNumber)->capture_default_str();
+		->check(common::finiteNonNegative())->capture_default_str();
 	app.add_option("--redundancy", cfg.redundancy, "The most keyframe records per datagram (the new one and those before it)")
 		->check(CLI::Range(1, 8))->capture_default_str();
 	app.add_option("--max-delay-ms", cfg.maxDelayMs,
@@ -55,12 +57,10 @@ int main(int argc, char **argv)
 		->check(CLI::Validator(
 			[](std::string &v) {
 				/* A pass right after a pass would be a flood of our own making: 0 (never) or at least a second. */
-				double s = -1;
-				try {
-					s = std::stod(v);
-				} catch (...) {
-				}
-				return s == 0 || (s >= 1 && s <= 3600) ? std::string() : "must be 0 (never) or 1 to 3600 seconds";
+				if (!common::finiteRange(0.0, 3600.0)(v).empty())
+					return std::string("must be 0 (never) or 1 to 3600 seconds");
+				const double s = std::stod(v);
+				return s == 0 || s >= 1 ? std::string() : "must be 0 (never) or 1 to 3600 seconds";
 			},
 			"0 or 1..3600"))
 		->capture_default_str();
@@ -71,16 +71,16 @@ int main(int argc, char **argv)
 	app.add_option("--key-env", cfg.keyEnv, "Name of an environment variable holding the key in hex");
 	app.add_option("--stats-json", cfg.statsJson, "Write counters here at exit");
 	app.add_option("--stats-interval", cfg.statsIntervalSeconds, "Seconds between stats lines in the log (0: none)")
-		->check(CLI::NonNegativeNumber)->capture_default_str();
+		->check(common::finiteNonNegative())->capture_default_str();
 	app.add_option("--lookahead,-N", cfg.stream.selector.lookahead, "Predictive frames N")->check(CLI::Range(1, 64))->capture_default_str();
-	app.add_option("--threshold,-t", cfg.stream.selector.threshold, "Reversal threshold")->check(CLI::PositiveNumber)->capture_default_str();
+	app.add_option("--threshold,-t", cfg.stream.selector.threshold, "Reversal threshold")->check(common::finiteRange(1e-9, 1e9))->capture_default_str();
 	app.add_option("--selector", selectorName,
 		       "Keyframe selector: paper (Fig. 3 reversals), even (every N-th frame) or error-bounded "
 		       "(the receiver's interpolation kept within --max-error; N is its longest gap)")
 		->check(CLI::IsMember({ "paper", "even", "error-bounded" }))->capture_default_str();
 	app.add_option("--max-error", maxError, "error-bounded: the bound on every point, e.g. 6px or 5%iod (default 6px)");
 	app.add_option("--threshold-mode", thresholdMode, "px or iod")->check(CLI::IsMember({ "px", "iod" }))->capture_default_str();
-	app.add_option("--quant-step", cfg.stream.quantStep, "Coordinate step in pixels")->check(CLI::Range(1.0 / 64, 8.0))->capture_default_str();
+	app.add_option("--quant-step", cfg.stream.quantStep, "Coordinate step in pixels")->check(common::finiteRange(1.0 / 64, 8.0))->capture_default_str();
 	app.add_option("--texture-quality", cfg.stream.textureQuality, "Best quality of the base texture (every format), 1-100")->check(CLI::Range(1, 100))->capture_default_str();
 	app.add_option("--texture-format", textureFormat,
 		       "Base texture: avif, webp, jpeg, or auto (AVIF within a budget: --max-kbps or --texture-bytes; "
@@ -91,7 +91,7 @@ int main(int argc, char **argv)
 	app.add_flag("--smooth-selection-only", cfg.stream.smoothSelectionOnly, "Smooth only what the selector sees");
 	app.add_option("--model", cfg.stream.modelPath, "dlib 68-point shape predictor")->capture_default_str();
 	app.add_option("--linger", cfg.lingerSeconds, "Seconds to answer repairs after the input ends (and the texture's first pass is out), before BYE")
-		->check(CLI::Range(0.0, 60.0))->capture_default_str();
+		->check(common::finiteRange(0.0, 60.0))->capture_default_str();
 	app.add_flag("!--no-realtime", cfg.realtime, "Read a clip as fast as analysis goes, not at its frame rate");
 	app.add_option("--log-level", logLevel, "trace, debug, info, warn, error, off")->capture_default_str();
 	try {

@@ -125,6 +125,14 @@ private:
 
 int SenderDaemon::setUp()
 {
+	/* The flags check these too; a config built in code must not get past them (a NaN duration is UB). */
+	const double repeat = config_.textureRepeatSeconds;
+	if (!std::isfinite(repeat) || !(repeat == 0 || (repeat >= 1 && repeat <= 3600)) || config_.maxDelayMs < 0 ||
+	    config_.maxDelayMs > 1000 || !std::isfinite(config_.maxKbps) || config_.maxKbps < 0) {
+		FW_LOG(Net, error, "bad configuration: texture repeat {} s (0 or 1 to 3600), max delay {} ms (0 to 1000), "
+				   "max kbit/s {}", repeat, config_.maxDelayMs, config_.maxKbps);
+		return kSenderExitUsage;
+	}
 	if (isCameraSpec(config_.input)) {
 		auto camera = config_.openCamera ? config_.openCamera(config_.input, config_.camera)
 						 : openCameraSource(config_.input, config_.camera);

@@ -234,6 +234,10 @@ TEST(Daemons, BadArgumentsAreClearErrors)
 	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--texture-repeat", "-1" }), 2);
 	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--texture-repeat", "0.001" }), 2);
 	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--max-delay-ms", "1001" }), 2);
+	/* CLI::Range lets NaN through (every comparison with it is false): finiteRange does not. */
+	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--quant-step", "nan" }), 2);
+	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--texture-repeat", "nan" }), 2);
+	EXPECT_EQ(code("facewire-receiver", { "--listen", "udp://127.0.0.1:9", "--jitter-ms", "nan" }), 2);
 	{
 		const fs::path log = scratch() / "list.log", out = scratch() / "list.out";
 		Process list("facewire-sender", { "--list-devices" }, log.string(), out.string());
