@@ -18,7 +18,8 @@ ModelRecordContexts::ModelRecordContexts(const ModelRecordPriors &priors)
 
 bool encodeModelRecord(RangeEncoder &enc, ModelRecordContexts &contexts, const ModelRecordValues &values)
 {
-	if (values.coefficients.size() != contexts.coefficients_.size() || values.residual.size() > 255)
+	if (values.coefficients.size() != contexts.coefficients_.size() || values.residual.size() > 255 ||
+	    contexts.coefficients_.size() > kMaxRecordModes)
 		return false;
 	for (std::size_t i = 0; i < values.pose.size(); i++)
 		if (!encodeInt(enc, contexts.pose_[i], values.pose[i]))
@@ -47,6 +48,9 @@ Result<ModelRecordValues, DecodeError> decodeModelRecord(RangeDecoder &dec, Mode
 							 std::size_t pointCount)
 {
 	ModelRecordValues v;
+	/* Contexts built from priors off the wire: their count is the sender's claim. */
+	if (contexts.coefficients_.size() > kMaxRecordModes)
+		return unexpected(DecodeError::TooLarge);
 	for (std::size_t i = 0; i < v.pose.size(); i++) {
 		auto x = decodeInt(dec, contexts.pose_[i]);
 		if (!x)

@@ -173,6 +173,16 @@ TEST(ModelRecord, EncoderRefusesWhatTheWireCannotCarry)
 	v.coefficients = { 1, 2, 3 };
 	v.residual = { { 5, 1, 1 }, { 5, 2, 2 } };
 	EXPECT_FALSE(encodeModelRecord(enc, ctx, v)); /* not increasing */
+	/* More modes than a record may carry: neither side takes them. */
+	ModelRecordContexts many(flatPriors(kMaxRecordModes + 1));
+	ModelRecordValues w;
+	w.coefficients.assign(kMaxRecordModes + 1, 0);
+	EXPECT_FALSE(encodeModelRecord(enc, many, w));
+	const std::vector<uint8_t> bytes(8, 0);
+	RangeDecoder dec(bytes);
+	auto r = decodeModelRecord(dec, many, 70);
+	ASSERT_FALSE(r.ok());
+	EXPECT_EQ(r.error(), DecodeError::TooLarge);
 }
 
 TEST(ModelRecord, DecoderRefusesResidualsPastThePointsAndTruncation)
