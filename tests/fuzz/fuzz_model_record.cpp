@@ -1,5 +1,6 @@
 /* SPDX-License-Identifier: MIT */
 /* libFuzzer target: MODEL records decoded from arbitrary bytes under arbitrary priors, each result re-encoded. */
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -71,6 +72,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 			__builtin_trap();
 	}
 	if (again.checkEnd())
+		__builtin_trap();
+	/* Input that passes the end check is the encoder's own output for what it decoded: one encoding per message. */
+	if (got.size() == records && !dec.checkEnd() &&
+	    !std::equal(payload.begin(), payload.end(), bytes.begin(), bytes.end()))
 		__builtin_trap();
 	return 0;
 }

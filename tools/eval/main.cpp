@@ -220,7 +220,7 @@ int main(int argc, char **argv)
 	app.add_option("--video", opt.videoPath, "Write the interp reconstruction as an H.264 video");
 	app.add_option("--y4m", opt.y4mPath, "Write the interp reconstruction as raw YUV4MPEG2 (what a receiver's y4m sink gets)");
 	app.add_option("--dump-keyframes", opt.dumpKeyframesPath, "Write a hex dump of KEYFRAME datagrams here");
-	app.add_option("--landmarks", opt.landmarksPath, "Write every frame's feature vector as CSV here");
+	app.add_option("--landmarks", opt.landmarksPath, "Write every frame's feature vector as CSV here (the detector's raw points, before the sender's smoothing)");
 	app.add_flag("--sweep", opt.sweep, "Also run N in {3,5,7} x several thresholds (paper Fig. 6)");
 	app.add_flag("--compare-codecs", opt.compareCodecs, "Encode the clip with x264/AV1 at the same bits and score them");
 	app.add_option("--rate-sweep", opt.rateSweep,
