@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "facewire/common/even_selector.h"
+#include "facewire/common/quantile.h"
 #include "facewire/common/quantization.h"
 #include "facewire/protocol/datagram.h"
 #include "facewire/protocol/keyframe_encoder.h"
@@ -23,12 +24,7 @@ constexpr std::size_t kUdpIpv4Header = 28;
 
 double quantile(std::vector<double> v, double p)
 {
-	if (v.empty())
-		return 0;
-	const double rank = std::ceil(std::clamp(p, 0.0, 1.0) * static_cast<double>(v.size()));
-	const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(std::max(rank, 1.0)) - 1);
-	std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(i), v.end());
-	return v[i];
+	return common::quantile(std::move(v), p);
 }
 
 namespace {

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "facewire/common/interpolation.h"
+#include "facewire/common/quantile.h"
 #include "facewire/sender/keyframe_pipeline.h"
 
 namespace facewire::tools {
@@ -37,12 +38,7 @@ uint32_t zigzag(int32_t v)
 
 double quantileOf(std::vector<double> v, double p)
 {
-	if (v.empty())
-		return 0;
-	const double rank = std::ceil(std::clamp(p, 0.0, 1.0) * static_cast<double>(v.size()));
-	const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(std::max(rank, 1.0)) - 1);
-	std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(i), v.end());
-	return v[i];
+	return common::quantile(std::move(v), p);
 }
 
 int expGolombBits(int32_t v)
