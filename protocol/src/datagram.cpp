@@ -4,12 +4,15 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <optional>
 
 #include "facewire/protocol/bit_reader.h"
 #include "facewire/protocol/bit_writer.h"
 #include "facewire/protocol/byte_reader.h"
 #include "facewire/protocol/byte_writer.h"
 #include "facewire/protocol/crc32c.h"
+#include "facewire/protocol/range_bits.h"
+#include "facewire/protocol/range_coder.h"
 
 namespace facewire::protocol {
 
@@ -42,6 +45,21 @@ bool sessionValid(const SessionParams &s)
 	return count == s.fragmentCount;
 }
 
+/* The v2 fields: within their bounds, and all 0 in a v1 SESSION (which cannot carry them). */
+bool sessionV2Valid(const SessionParams &s, uint8_t version)
+{
+	if (version == kVersion)
+		return s.maxDelayMs == 0 && s.residualBound == 0 && s.modelId == 0 && s.modelSize == 0 &&
+		       s.modelFragments == 0 && s.modelCrc == 0;
+	if (s.maxDelayMs > kMaxDelayMs)
+		return false;
+	if (s.modelId == 0)
+		return s.modelSize == 0 && s.modelFragments == 0 && s.modelCrc == 0;
+	if (s.modelSize == 0 || s.modelSize > kMaxModelSize)
+		return false;
+	return (uint32_t{ s.modelSize } + s.fragmentSize - 1) / s.fragmentSize == s.modelFragments;
+}
+
 void encodeSession(ByteWriter &w, const SessionParams &s)
 {
 	w.u16(s.width);
@@ -63,7 +81,17 @@ void encodeSession(ByteWriter &w, const SessionParams &s)
 	w.u32(s.baseFrame);
 }
 
-Result<Message, DecodeError> decodeSession(ByteReader &r, const DecodeLimits &limits)
+void encodeSessionV2Extra(ByteWriter &w, const SessionParams &s)
+{
+	w.u16(s.maxDelayMs);
+	w.u16(s.residualBound);
+	w.u8(s.modelId);
+	w.u16(s.modelSize);
+	w.u16(s.modelFragments);
+	w.u32(s.modelCrc);
+}
+
+Result<Message, DecodeError> decodeSession(ByteReader &r, const DecodeLimits &limits, uint8_t version)
 {
 	SessionParams s;
 	uint8_t mode, codec, reserved;
@@ -73,9 +101,13 @@ Result<Message, DecodeError> decodeSession(ByteReader &r, const DecodeLimits &li
 	    !r.u32(s.textureSize) || !r.u16(s.fragmentSize) || !r.u16(s.fragmentCount) ||
 	    !r.u32(s.textureCrc) || !r.u32(s.baseFrame))
 		return unexpected(DecodeError::Truncated);
+	if (version == kVersion2 &&
+	    (!r.u16(s.maxDelayMs) || !r.u16(s.residualBound) || !r.u8(s.modelId) || !r.u16(s.modelSize) ||
+	     !r.u16(s.modelFragments) || !r.u32(s.modelCrc)))
+		return unexpected(DecodeError::Truncated);
 	s.thresholdMode = static_cast<ThresholdMode>(mode);
 	s.textureCodec = static_cast<TextureCodec>(codec);
-	if (reserved != 0 || !sessionValid(s))
+	if (reserved != 0 || !sessionValid(s) || !sessionV2Valid(s, version))
 		return unexpected(DecodeError::BadValue);
 	if (s.textureSize > limits.maxTextureSize)
 		return unexpected(DecodeError::TooLarge);
@@ -164,13 +196,14 @@ bool keyframeValid(const KeyframeMessage &m)
 	return true;
 }
 
-void encodeKeyframe(std::vector<uint8_t> &out, const KeyframeMessage &m)
+/*
+ * The records, in v1's codes, over a BitWriter (v1) or the range coder's
+ * direct bits (v2). v2 puts a kind bit before each record: 0 = POINTS (the
+ * v1 record), 1 = MODEL (reserved until the shape model is specified).
+ */
+template<typename Writer>
+void encodeRecords(Writer &bw, const KeyframeMessage &m, bool v2)
 {
-	ByteWriter w(out);
-	w.u8(m.pointCount);
-	w.u32(m.records.front().frame);
-
-	BitWriter bw(out);
 	bw.bits(static_cast<uint32_t>(m.records.size() - 1), kRecordCountBits);
 	std::vector<uint32_t> u;
 	u.reserve(2 * m.pointCount);
@@ -178,6 +211,8 @@ void encodeKeyframe(std::vector<uint8_t> &out, const KeyframeMessage &m)
 		const CodedKeyframe &c = m.records[j];
 		if (j > 0)
 			bw.expGolomb(m.records[j - 1].frame - c.frame - 1);
+		if (v2)
+			bw.bit(false);
 		bw.bit(c.coding == KeyframeCoding::Predictive);
 		u.clear();
 		if (c.coding == KeyframeCoding::Predictive) {
@@ -202,6 +237,24 @@ void encodeKeyframe(std::vector<uint8_t> &out, const KeyframeMessage &m)
 				bw.rice(v, k);
 		}
 	}
+}
+
+void encodeKeyframe(std::vector<uint8_t> &out, const KeyframeMessage &m, uint8_t version)
+{
+	ByteWriter w(out);
+	if (version == kVersion2) {
+		w.u32(m.records.front().frame);
+		RangeEncoder enc;
+		RangeBitWriter bw(enc);
+		encodeRecords(bw, m, true);
+		const std::vector<uint8_t> coded = enc.finish();
+		out.insert(out.end(), coded.begin(), coded.end());
+		return;
+	}
+	w.u8(m.pointCount);
+	w.u32(m.records.front().frame);
+	BitWriter bw(out);
+	encodeRecords(bw, m, false);
 	bw.finish();
 }
 
@@ -211,23 +264,15 @@ int32_t signExtendAnchor(uint32_t v)
 	return static_cast<int32_t>((v ^ sign) - sign);
 }
 
-Result<Message, DecodeError> decodeKeyframe(ByteReader &r, const DecodeLimits &limits)
+template<typename Reader>
+std::optional<DecodeError> decodeRecords(Reader &br, KeyframeMessage &m, uint32_t newest,
+					 const DecodeLimits &limits, bool v2)
 {
-	KeyframeMessage m;
-	uint32_t newest;
-	if (!r.u8(m.pointCount) || !r.u32(newest))
-		return unexpected(DecodeError::Truncated);
-	if (m.pointCount == 0)
-		return unexpected(DecodeError::BadValue);
-	if (m.pointCount > limits.maxPoints)
-		return unexpected(DecodeError::TooLarge);
-
-	BitReader br(r.rest());
 	uint32_t count;
 	if (!br.bits(kRecordCountBits, count))
-		return unexpected(br.error());
+		return br.error();
 	if (count + 1 > limits.maxRecords)
-		return unexpected(DecodeError::TooLarge);
+		return DecodeError::TooLarge;
 	m.records.resize(count + 1);
 
 	const std::size_t n = 2 * static_cast<std::size_t>(m.pointCount);
@@ -237,33 +282,37 @@ Result<Message, DecodeError> decodeKeyframe(ByteReader &r, const DecodeLimits &l
 		if (j > 0) {
 			uint32_t gap;
 			if (!br.expGolomb(gap))
-				return unexpected(br.error());
+				return br.error();
 			if (uint64_t{ gap } + 1 > frame)
-				return unexpected(DecodeError::BadValue);
+				return DecodeError::BadValue;
 			frame -= gap + 1;
 		}
 		c.frame = frame;
-		bool predictive;
+		bool modelRecord = false, predictive;
+		if (v2 && !br.bit(modelRecord))
+			return br.error();
+		if (modelRecord)
+			return DecodeError::BadValue;
 		if (!br.bit(predictive))
-			return unexpected(br.error());
+			return br.error();
 		c.values.resize(n);
 		uint32_t k;
 		if (predictive) {
 			c.coding = KeyframeCoding::Predictive;
 			uint32_t refGap;
 			if (!br.expGolomb(refGap))
-				return unexpected(br.error());
+				return br.error();
 			if (uint64_t{ refGap } + 1 > frame)
-				return unexpected(DecodeError::BadValue);
+				return DecodeError::BadValue;
 			c.reference = frame - refGap - 1;
 			if (!br.bits(kRiceParamBits, k) || !br.signedExpGolomb(c.tx) || !br.signedExpGolomb(c.ty))
-				return unexpected(br.error());
+				return br.error();
 			if (std::abs(int64_t{ c.tx }) > kMaxTranslation || std::abs(int64_t{ c.ty }) > kMaxTranslation)
-				return unexpected(DecodeError::BadValue);
+				return DecodeError::BadValue;
 			for (std::size_t i = 0; i < n; i++) {
 				uint32_t u;
 				if (!br.rice(k, u))
-					return unexpected(br.error());
+					return br.error();
 				/* u < 2^31 by construction, so the residual is within +-2^30. */
 				c.values[i] = unzigzag(u);
 			}
@@ -271,20 +320,55 @@ Result<Message, DecodeError> decodeKeyframe(ByteReader &r, const DecodeLimits &l
 			c.coding = KeyframeCoding::Intra;
 			uint32_t x0, y0;
 			if (!br.bits(kRiceParamBits, k) || !br.bits(kAnchorBits, x0) || !br.bits(kAnchorBits, y0))
-				return unexpected(br.error());
+				return br.error();
 			c.values[0] = signExtendAnchor(x0);
 			c.values[1] = signExtendAnchor(y0);
 			for (std::size_t i = 2; i < n; i++) {
 				uint32_t u;
 				if (!br.rice(k, u))
-					return unexpected(br.error());
+					return br.error();
 				const int64_t v = int64_t{ c.values[i - 2] } + unzigzag(u);
 				if (!inCoordRange(v))
-					return unexpected(DecodeError::BadValue);
+					return DecodeError::BadValue;
 				c.values[i] = static_cast<int32_t>(v);
 			}
 		}
 	}
+	return std::nullopt;
+}
+
+Result<Message, DecodeError> decodeKeyframe(ByteReader &r, const DecodeLimits &limits, uint8_t version)
+{
+	KeyframeMessage m;
+	uint32_t newest;
+	if (version == kVersion2) {
+		/* The point count is the SESSION scheme's. */
+		m.pointCount = kSchemeDlib68Iris2Points;
+		if (!r.u32(newest))
+			return unexpected(DecodeError::Truncated);
+		if (m.pointCount > limits.maxPoints)
+			return unexpected(DecodeError::TooLarge);
+		RangeDecoder dec(r.rest());
+		RangeBitReader br(dec);
+		if (auto e = decodeRecords(br, m, newest, limits, true))
+			return unexpected(*e);
+		/* The body must be exactly the encoder's bytes for these records. */
+		if (auto e = dec.checkEnd())
+			return unexpected(*e);
+		std::span<const uint8_t> consumed;
+		(void)r.bytes(r.remaining(), consumed);
+		return Message{ std::move(m) };
+	}
+	if (!r.u8(m.pointCount) || !r.u32(newest))
+		return unexpected(DecodeError::Truncated);
+	if (m.pointCount == 0)
+		return unexpected(DecodeError::BadValue);
+	if (m.pointCount > limits.maxPoints)
+		return unexpected(DecodeError::TooLarge);
+
+	BitReader br(r.rest());
+	if (auto e = decodeRecords(br, m, newest, limits, false))
+		return unexpected(*e);
 
 	/* Only the zero padding of the last byte may follow. */
 	const std::size_t left = br.remainingBits();
@@ -451,34 +535,77 @@ MessageType messageType(const Message &message)
 	return static_cast<MessageType>(message.index() + 1);
 }
 
+uint32_t extend16(uint16_t low, uint32_t expected)
+{
+	/* The candidate within 2^15 of expected either way; distances are mod 2^32. */
+	const uint32_t candidate = (expected & ~kShortFieldMask) | low;
+	const int32_t delta = static_cast<int32_t>(candidate - expected);
+	if (delta > 0x7fff)
+		return candidate - 0x10000;
+	if (delta < -0x8000)
+		return candidate + 0x10000;
+	return candidate;
+}
+
+std::size_t datagramOverhead(const DatagramHeader &header)
+{
+	if (header.version != kVersion2)
+		return kOverhead;
+	return ((header.flags & kFlagLong) ? kHeaderSize : kShortHeaderSize) +
+	       ((header.flags & kFlagCrc) ? kTrailerSize : 0);
+}
+
 Result<std::vector<uint8_t>, EncodeError> encodeDatagram(const DatagramHeader &header,
 							  const Message &message)
 {
-	if ((header.flags & ~kFlagsKnown) != 0 || !messageValid(message))
+	const bool v2 = header.version == kVersion2;
+	if (header.version != kVersion && !v2)
+		return unexpected(EncodeError::BadValue);
+	if ((header.flags & ~(v2 ? kFlagsKnownV2 : kFlagsKnown)) != 0 || !messageValid(message))
+		return unexpected(EncodeError::BadValue);
+	const bool isSession = message.index() == 0;
+	if (isSession && !sessionV2Valid(std::get<SessionParams>(message), header.version))
+		return unexpected(EncodeError::BadValue);
+	const bool longForm = !v2 || (header.flags & kFlagLong) != 0;
+	/* A SESSION names the whole session id: it is what a short tag is resolved against. */
+	if (isSession && !longForm)
+		return unexpected(EncodeError::BadValue);
+	if (v2 && message.index() == 2 && std::get<KeyframeMessage>(message).pointCount != kSchemeDlib68Iris2Points)
 		return unexpected(EncodeError::BadValue);
 
 	std::vector<uint8_t> out;
 	out.reserve(128);
 	ByteWriter w(out);
 	w.u8(kMagic);
-	w.u8(static_cast<uint8_t>((kVersion << 4) | static_cast<uint8_t>(messageType(message))));
+	w.u8(static_cast<uint8_t>((header.version << 4) | static_cast<uint8_t>(messageType(message))));
 	w.u8(header.flags);
-	w.u32(header.session);
-	w.u32(header.sequence);
+	if (longForm) {
+		w.u32(header.session);
+		w.u32(header.sequence);
+	} else {
+		w.u16(static_cast<uint16_t>(header.session & kShortFieldMask));
+		w.u16(static_cast<uint16_t>(header.sequence & kShortFieldMask));
+	}
 
 	switch (message.index()) {
-	case 0: encodeSession(w, std::get<SessionParams>(message)); break;
+	case 0:
+		encodeSession(w, std::get<SessionParams>(message));
+		if (v2)
+			encodeSessionV2Extra(w, std::get<SessionParams>(message));
+		break;
 	case 1: encodeFragment(w, std::get<TextureFragment>(message)); break;
-	case 2: encodeKeyframe(out, std::get<KeyframeMessage>(message)); break;
+	case 2: encodeKeyframe(out, std::get<KeyframeMessage>(message), header.version); break;
 	case 3: encodeBye(w, std::get<Bye>(message)); break;
 	case 4: encodeNack(w, std::get<Nack>(message)); break;
 	case 5: encodeHeartbeat(w, std::get<Heartbeat>(message)); break;
 	default: encodeRequest(w, std::get<Request>(message)); break;
 	}
 
-	if (out.size() + kTrailerSize > kMaxDatagramSize)
+	const bool crc = !v2 || (header.flags & kFlagCrc) != 0;
+	if (out.size() + (crc ? kTrailerSize : 0) > kMaxDatagramSize)
 		return unexpected(EncodeError::TooLarge);
-	w.u32(crc32c(out));
+	if (crc)
+		w.u32(crc32c(out));
 	return out;
 }
 
@@ -496,38 +623,59 @@ Result<Datagram, DecodeError> decodeDatagram(std::span<const uint8_t> bytes, con
 		return unexpected(DecodeError::BadMagic);
 	if (!r.u8(versionType))
 		return unexpected(DecodeError::Truncated);
-	if ((versionType >> 4) != kVersion)
+	const uint8_t version = versionType >> 4;
+	if (version != kVersion && version != kVersion2)
 		return unexpected(DecodeError::BadVersion);
+	const bool v2 = version == kVersion2;
 	const uint8_t type = versionType & 0x0f;
 	if (type < static_cast<uint8_t>(MessageType::Session) || type > kMaxMessageType)
 		return unexpected(DecodeError::UnknownType);
 	if (!r.u8(flags))
 		return unexpected(DecodeError::Truncated);
-	if ((flags & ~kFlagsKnown) != 0)
+	if ((flags & ~(v2 ? kFlagsKnownV2 : kFlagsKnown)) != 0)
 		return unexpected(DecodeError::BadFlags);
-	if (bytes.size() < kOverhead)
+	const bool longForm = !v2 || (flags & kFlagLong) != 0;
+	const bool hasCrc = !v2 || (flags & kFlagCrc) != 0;
+	const std::size_t headerSize = longForm ? kHeaderSize : kShortHeaderSize;
+	const std::size_t trailerSize = hasCrc ? kTrailerSize : 0;
+	if (bytes.size() < headerSize + trailerSize)
 		return unexpected(DecodeError::Truncated);
 
-	const std::size_t bodyEnd = bytes.size() - kTrailerSize;
-	ByteReader trailer(bytes.subspan(bodyEnd));
-	uint32_t crc = 0;
-	(void)trailer.u32(crc);
-	if (crc != crc32c(bytes.first(bodyEnd)))
-		return unexpected(DecodeError::BadChecksum);
+	const std::size_t bodyEnd = bytes.size() - trailerSize;
+	if (hasCrc) {
+		ByteReader trailer(bytes.subspan(bodyEnd));
+		uint32_t crc = 0;
+		(void)trailer.u32(crc);
+		if (crc != crc32c(bytes.first(bodyEnd)))
+			return unexpected(DecodeError::BadChecksum);
+	}
 
 	Datagram d{ {}, Bye{} };
 	d.header.flags = flags;
+	d.header.version = version;
 	ByteReader body(bytes.first(bodyEnd));
 	std::span<const uint8_t> skipped;
 	(void)body.bytes(3, skipped);
-	if (!body.u32(d.header.session) || !body.u32(d.header.sequence))
-		return unexpected(DecodeError::Truncated);
+	if (longForm) {
+		if (!body.u32(d.header.session) || !body.u32(d.header.sequence))
+			return unexpected(DecodeError::Truncated);
+	} else {
+		uint16_t tag, sequence;
+		if (!body.u16(tag) || !body.u16(sequence))
+			return unexpected(DecodeError::Truncated);
+		d.header.session = tag;
+		d.header.sequence = sequence;
+	}
 
 	Result<Message, DecodeError> m = unexpected(DecodeError::UnknownType);
 	switch (static_cast<MessageType>(type)) {
-	case MessageType::Session: m = decodeSession(body, limits); break;
+	case MessageType::Session:
+		if (!longForm)
+			return unexpected(DecodeError::BadValue);
+		m = decodeSession(body, limits, version);
+		break;
 	case MessageType::BaseTexture: m = decodeFragment(body); break;
-	case MessageType::Keyframe: m = decodeKeyframe(body, limits); break;
+	case MessageType::Keyframe: m = decodeKeyframe(body, limits, version); break;
 	case MessageType::Bye: m = decodeBye(body); break;
 	case MessageType::Nack: m = decodeNack(body); break;
 	case MessageType::Heartbeat: m = decodeHeartbeat(body); break;

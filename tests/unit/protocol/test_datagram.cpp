@@ -240,7 +240,7 @@ TEST(Datagram, HeaderErrors)
 	d[0] = 0xfd;
 	EXPECT_EQ(decodeError(d), DecodeError::BadMagic);
 
-	for (uint8_t version : { 0, 2, 15 }) {
+	for (uint8_t version : { 0, 3, 15 }) {
 		d = kGoldenBye;
 		d[1] = static_cast<uint8_t>((version << 4) | 4);
 		EXPECT_EQ(decodeError(d), DecodeError::BadVersion) << int(version);

@@ -13,11 +13,20 @@
 
 namespace facewire::protocol {
 
-/* The per-datagram fields; version and type are implied by the message. */
+/*
+ * The per-datagram fields; the type is implied by the message. Version 2
+ * (docs/protocol.md section 11) takes kFlagCrc and kFlagLong in flags; in
+ * its short form (no kFlagLong) only the low 16 bits of session and
+ * sequence travel, and a decoded short header holds just those: the
+ * receiver's session extends them (sequenceExtend()).
+ */
 struct DatagramHeader {
 	uint8_t flags = 0;
 	uint32_t session = 0;	/* random per sender session */
 	uint32_t sequence = 0;	/* +1 per datagram sent in the session */
+	uint8_t version = kVersion;
+
+	bool shortForm() const { return version == kVersion2 && (flags & kFlagLong) == 0; }
 
 	bool operator==(const DatagramHeader &) const = default;
 };
@@ -34,6 +43,16 @@ struct DecodeLimits {
 	unsigned maxPoints = kSchemeDlib68Iris2Points;
 	unsigned maxRecords = kMaxRecords;
 };
+
+/*
+ * The 32-bit value nearest to expected with these low 16 bits (RFC 3550
+ * A.1's rule): what a short header's sequence (or tag) stands for, given
+ * the highest accepted + 1.
+ */
+uint32_t extend16(uint16_t low, uint32_t expected);
+
+/* Header plus trailer bytes of a datagram with this header. */
+std::size_t datagramOverhead(const DatagramHeader &header);
 
 /*
  * Fails with BadValue for a field outside its range (the same checks the

@@ -31,6 +31,19 @@ struct SessionParams {
 	uint16_t fragmentCount = 0;
 	uint32_t textureCrc = 0;
 	uint32_t baseFrame = 0;
+	/*
+	 * Version 2 only (a v1 SESSION cannot carry them, so they must stay 0
+	 * there): the sender's --max-delay-ms, which the receiver adds to its
+	 * playout delay; the residual bound of MODEL records in 1/1024 px; the
+	 * shape model the session's MODEL records use (0 = none, and then the
+	 * size, fragment count and CRC are 0 too).
+	 */
+	uint16_t maxDelayMs = 0;
+	uint16_t residualBound = 0;
+	uint8_t modelId = 0;
+	uint16_t modelSize = 0;
+	uint16_t modelFragments = 0;
+	uint32_t modelCrc = 0;
 
 	bool operator==(const SessionParams &) const = default;
 };

@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* Constants of wire format v1; each one is drawn in docs/protocol.md. */
+/* Constants of wire formats v1 and v2; each one is drawn in docs/protocol.md. */
 #pragma once
 
 #include <cstddef>
@@ -14,6 +14,15 @@ inline constexpr std::size_t kHeaderSize = 11;
 /* CRC-32C of everything before it. */
 inline constexpr std::size_t kTrailerSize = 4;
 inline constexpr std::size_t kOverhead = kHeaderSize + kTrailerSize;
+/*
+ * Version 2 (docs/protocol.md section 11): the same header with the version
+ * nibble 2 (the long form), or a 7-byte short form with the session id's
+ * and the sequence's low 16 bits; the CRC trailer only where flag bit 1 says.
+ */
+inline constexpr uint8_t kVersion2 = 2;
+inline constexpr std::size_t kShortHeaderSize = 7;
+/* The short form's session tag and sequence are the low bits of the full values. */
+inline constexpr uint32_t kShortFieldMask = 0xffff;
 /* The UDP payload that passes any path with an IPv6-sized MTU and tunnels. */
 inline constexpr std::size_t kMaxDatagramSize = 1200;
 
@@ -32,9 +41,18 @@ inline constexpr uint8_t kMaxMessageType = 7;
 /* Flags byte. A v1 decoder rejects any set bit with BadFlags. */
 inline constexpr uint8_t kFlagEncrypted = 0x01;	/* reserved: future encrypted mode */
 inline constexpr uint8_t kFlagsKnown = 0x00;	/* bits a v1 decoder accepts */
+/* v2 only: a CRC-32C trailer follows the body; the long header form. */
+inline constexpr uint8_t kFlagCrc = 0x02;
+inline constexpr uint8_t kFlagLong = 0x04;
+inline constexpr uint8_t kFlagsKnownV2 = kFlagCrc | kFlagLong;
 
-/* SESSION body. */
+/* SESSION body; v2 appends maxDelay (2), residualBound (2), modelId (1), modelSize (2), modelFragments (2), modelCrc (4). */
 inline constexpr std::size_t kSessionBodySize = 40;
+inline constexpr std::size_t kSessionV2Extra = 13;
+inline constexpr std::size_t kSessionV2BodySize = kSessionBodySize + kSessionV2Extra;
+/* What a v2 SESSION may declare (docs/protocol.md 11.3). */
+inline constexpr uint16_t kMaxDelayMs = 2000;
+inline constexpr uint16_t kMaxModelSize = 16384;
 inline constexpr uint8_t kSchemeDlib68Iris2 = 1;
 inline constexpr uint8_t kSchemeDlib68Iris2Points = 70;
 
@@ -62,8 +80,9 @@ inline constexpr std::size_t kMaxFragmentPayload = kMaxDatagramSize - kOverhead 
 /* The reassembler's default bound on what it allocates. */
 inline constexpr uint32_t kDefaultMaxTextureSize = 4u << 20;
 
-/* KEYFRAME body: point count, newest frame number, then the bit stream. */
+/* KEYFRAME body: point count, newest frame number, then the bit stream (v2: no point count, range coded). */
 inline constexpr std::size_t kKeyframeBodyFixedSize = 5;
+inline constexpr std::size_t kKeyframeV2BodyFixedSize = 4;
 inline constexpr unsigned kRecordCountBits = 3;
 inline constexpr unsigned kMaxRecords = 1u << kRecordCountBits;
 inline constexpr unsigned kMaxPoints = 255;
@@ -124,6 +143,8 @@ static_assert(kSessionBodySize == 2 + 2 + 4 + 4 + 1 + 1 + 2 + 1 + 1 + 1 + 1 + 4 
 static_assert(kFragmentHeaderSize == 2 + 2 + 2);
 static_assert(kKeyframeBodyFixedSize == 1 + 4);
 static_assert(kByeBodySize == 4 + 1);
+static_assert(kShortHeaderSize == 1 + 1 + 1 + 2 + 2);
+static_assert(kSessionV2Extra == 2 + 2 + 1 + 2 + 2 + 4);
 static_assert(kNackFixedSize == 2 + 1 && kNackRangeSize == 2 + 2);
 static_assert(kOverhead + kNackFixedSize + kMaxNackRanges * kNackRangeSize == 146);
 static_assert(kHeartbeatBodySize == 1 + 1 + 2 + 4 + 4 + 4 + 4 + 4 + 8 + 8 + 8);
