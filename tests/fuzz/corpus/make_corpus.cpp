@@ -1,10 +1,11 @@
 /* SPDX-License-Identifier: MIT */
-/* Writes the fuzz_decode seed corpus; run once by hand, not part of the build:
- *   g++ -std=c++20 -I protocol/include tests/fuzz/corpus/make_corpus.cpp protocol/src/*.cpp \
- *       -o /tmp/make_corpus && /tmp/make_corpus tests/fuzz/corpus/fuzz_decode
+/* Writes the fuzz_decode seed corpus; run once by hand, not part of the build (after a build in build/):
+ *   g++ -std=c++20 -I protocol/include -I common/include tests/fuzz/corpus/make_corpus.cpp \
+ *       build/protocol/libfacewire_protocol.a -o /tmp/make_corpus && /tmp/make_corpus tests/fuzz/corpus/fuzz_decode
  */
 #include <cstdio>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "facewire/protocol/datagram.h"
@@ -33,6 +34,92 @@ void appendChunk(std::vector<uint8_t> &stream, const std::vector<uint8_t> &d)
 	stream.push_back(static_cast<uint8_t>(d.size() >> 8));
 	stream.push_back(static_cast<uint8_t>(d.size()));
 	stream.insert(stream.end(), d.begin(), d.end());
+}
+
+/*
+ * Version 2 (docs/protocol.md section 11): each message type in each header
+ * form, with and without the CRC trailer (SESSION only long), so the fuzzer
+ * starts from the short header and the range-coded KEYFRAME; and a stream as
+ * a v2 sender sends it (long SESSION, short data, long BYE, no CRC).
+ */
+void writeV2(const std::string &dir, const std::vector<uint8_t> &texture,
+	     const std::vector<KeyframeRecord> &seq)
+{
+	struct Form {
+		const char *name;
+		uint8_t flags;
+	};
+	const Form forms[] = {
+		{ "short", 0 },
+		{ "short_crc", kFlagCrc },
+		{ "long", kFlagLong },
+		{ "long_crc", kFlagLong | kFlagCrc },
+	};
+	DatagramHeader h{ kFlagLong, 0x5eed0002, 0xfffe, kVersion2 };
+
+	auto frag = TextureFragmenter::create(texture, TextureCodec::Jpeg, 40);
+	SessionParams s;
+	s.width = 512;
+	s.height = 512;
+	s.frameRateNum = 25;
+	frag->describe(s);
+	s.maxDelayMs = 100;
+	s.residualBound = 1536;
+	s.modelId = 1;
+	s.modelSize = 100;
+	s.modelFragments = 3;
+	s.modelCrc = 0x12345678;
+
+	KeyframeEncoder enc({ 70, 0, 2 });
+	std::vector<KeyframeMessage> keyframes;
+	for (const KeyframeRecord &r : seq)
+		keyframes.push_back(*enc.encode(r));
+
+	Heartbeat hb;
+	hb.role = PeerRole::Receiver;
+	hb.state = kStateHasSession;
+	hb.fragmentsHeld = 2;
+	hb.echoSequence = 0xffff;
+	hb.datagrams = 4;
+	hb.challenge = 0x0102030405060708ull;
+
+	const std::pair<const char *, Message> messages[] = {
+		{ "session", s },
+		{ "fragment", frag->fragment(1) },
+		{ "keyframe_intra", keyframes[0] },
+		{ "keyframe_predictive_r2", keyframes[2] },
+		{ "bye", Bye{ seq.back().frame, ByeReason::Normal } },
+		{ "nack", Nack{ 3, { { 0, 1 }, { 2, 1 } } } },
+		{ "heartbeat", hb },
+		{ "request", Request{ kRequestSession | kRequestIntra } },
+	};
+	for (const auto &[name, message] : messages) {
+		for (const Form &f : forms) {
+			h.flags = f.flags;
+			auto d = encodeDatagram(h, message);
+			if (!d)
+				continue;	/* SESSION goes long only */
+			write(dir, std::string("v2_") + name + "_" + f.name, *d);
+		}
+	}
+
+	/* The sequence crosses 2^16 within the stream, so the short form's low bits wrap. */
+	std::vector<uint8_t> stream;
+	h.flags = kFlagLong;
+	appendChunk(stream, *encodeDatagram(h, s));
+	h.sequence++;
+	h.flags = 0;
+	for (const auto &d : frag->datagrams(h)) {
+		appendChunk(stream, d);
+		h.sequence++;
+	}
+	for (std::size_t i = 0; i < 2; i++) {
+		appendChunk(stream, *encodeDatagram(h, keyframes[i]));
+		h.sequence++;
+	}
+	h.flags = kFlagLong;
+	appendChunk(stream, *encodeDatagram(h, Bye{ seq.back().frame, ByeReason::Normal }));
+	write(dir, "v2_stream_session_texture_keyframes_bye", stream);
 }
 
 } /* namespace */
@@ -84,5 +171,7 @@ int main(int argc, char **argv)
 	appendChunk(stream, *bye);
 	/* Session, texture, an intra and a predictive keyframe, bye: a few hundred bytes. */
 	write(dir, "stream_session_texture_keyframes_bye", stream);
+
+	writeV2(dir, texture, seq);
 	return 0;
 }
