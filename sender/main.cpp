@@ -47,8 +47,12 @@ int main(int argc, char **argv)
 		->check(CLI::Range(1, 8))->capture_default_str();
 	app.add_option("--max-delay-ms", cfg.maxDelayMs,
 		       "Hold a keyframe up to this long to share a datagram with the next: fewer datagrams, fewer header bytes "
-		       "(receivers need --jitter-ms raised by as much)")
+		       "(wire v2 tells receivers; with --wire-version 1 they need --jitter-ms raised by as much)")
 		->check(CLI::Range(0, 1000))->capture_default_str();
+	app.add_option("--wire-version", cfg.wireVersion,
+		       "Wire format: 2 (short headers, no CRC on UDP; the default) or 1 (for receivers built before v2; "
+		       "what --key speaks)")
+		->check(CLI::Range(1, 2));
 	app.add_flag("!--fixed-redundancy", cfg.adaptiveRedundancy,
 		     "Always send --redundancy records (default: 2 while receivers report under 2% loss)");
 	app.add_option("--texture-repeat", cfg.textureRepeatSeconds,

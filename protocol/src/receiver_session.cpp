@@ -28,6 +28,7 @@ ReceiverSession::ReceiverSession(const ReceiverConfig &config)
 void ReceiverSession::track(uint32_t session, PeerId peer, uint32_t sequence, SessionTime now)
 {
 	tracking_ = true;
+	tagQuery_.reset();
 	active_ = false;
 	streamId_ = session;
 	senderPeer_ = peer;
@@ -93,6 +94,32 @@ std::vector<ReceiverEvent> ReceiverSession::onDatagram(PeerId from, std::span<co
 		return events;
 	}
 
+	if (d->header.shortForm()) {
+		/*
+		 * Only the stream we track may speak in 16-bit tags, from its
+		 * sender's address; anything else waits for its next long header
+		 * (docs/protocol.md 11.4), which names the whole session id.
+		 */
+		if (!tracking_ || from != senderPeer_ || d->header.session != (streamId_ & kShortFieldMask)) {
+			stats_.unknownTag++;
+			verdict_ = DatagramVerdict::Refused;
+			/*
+			 * Nothing tracked yet (a late joiner): ask that address for its
+			 * SESSION in a short REQUEST, which can only bring the stream's
+			 * next SESSION repeat forward (docs/protocol.md 11.4).
+			 */
+			if (!tracking_ && config_.returnPath) {
+				if (!tagQuery_ || tagQuery_->peer != from || tagQuery_->tag != d->header.session)
+					tagQuery_ = TagQuery{ from, static_cast<uint16_t>(d->header.session) };
+				tagQuery_->lastSeen = now;
+				tagQuery_->budget.onReceived(bytes.size());
+			}
+			return events;
+		}
+		d->header.session = streamId_;
+		const uint32_t expected = window_.anchored() ? window_.newest() + 1 : nextRelease_;
+		d->header.sequence = extend16(static_cast<uint16_t>(d->header.sequence), expected);
+	}
 	const uint32_t session = d->header.session;
 	const uint32_t sequence = d->header.sequence;
 	if (std::find(retired_.begin(), retired_.end(), session) != retired_.end()) {
@@ -538,7 +565,13 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 bool ReceiverSession::send(ReceiverPoll &out, PeerId peer, AmplificationBudget &budget, uint32_t session,
 			   const Message &m)
 {
-	auto bytes = encodeDatagram({ 0, session, sequence_ }, m);
+	return send(out, peer, budget, DatagramHeader{ 0, session, sequence_ }, m);
+}
+
+bool ReceiverSession::send(ReceiverPoll &out, PeerId peer, AmplificationBudget &budget, const DatagramHeader &header,
+			   const Message &m)
+{
+	auto bytes = encodeDatagram(header, m);
 	if (!bytes)
 		return false;
 	const std::size_t onWire = bytes->size() + config_.sealGrowth;
@@ -653,6 +686,13 @@ ReceiverPoll ReceiverSession::poll(SessionTime now)
 			stats_.requestsSent++;
 		c.lastSessionRequest = now;
 	}
+	if (tagQuery_ && !tracking_ && now - tagQuery_->lastSeen < config_.sessionTimeout &&
+	    now - tagQuery_->lastRequest >= config_.sessionRequestInterval) {
+		const DatagramHeader h{ 0, tagQuery_->tag, sequence_, kVersion2 };
+		if (send(out, tagQuery_->peer, tagQuery_->budget, h, Message{ Request{ kRequestSession } }))
+			stats_.requestsSent++;
+		tagQuery_->lastRequest = now;
+	}
 	if (!tracking_)
 		return out;
 
@@ -721,6 +761,11 @@ SessionTime ReceiverSession::nextWakeup() const
 			t = std::min(t, c.lastHeartbeat + heartbeatGap(c.token, c.tokenRepeats));
 		if (config_.returnPath && c.wantSession)
 			t = std::min(t, c.lastSessionRequest + config_.sessionRequestInterval);
+	}
+	if (config_.returnPath && tagQuery_ && !tracking_) {
+		const SessionTime ask = tagQuery_->lastRequest + config_.sessionRequestInterval;
+		if (ask < tagQuery_->lastSeen + config_.sessionTimeout)
+			t = std::min(t, ask);
 	}
 	if (!config_.returnPath || !tracking_)
 		return t;

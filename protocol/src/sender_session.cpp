@@ -60,10 +60,19 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 	if (!fragmenter)
 		return unexpected(fragmenter.error());
 
+	if (config_.wireVersion != kVersion && config_.wireVersion != kVersion2)
+		return unexpected(EncodeError::BadValue);
 	SessionParams p = params;
 	fragmenter->describe(p);
+	if (config_.wireVersion == kVersion2) {
+		/* The receiver's playout must wait for keyframes held this long. */
+		const auto delay = std::chrono::ceil<std::chrono::milliseconds>(config_.maxDelay).count();
+		if (delay < 0 || delay > kMaxDelayMs)
+			return unexpected(EncodeError::BadValue);
+		p.maxDelayMs = static_cast<uint16_t>(delay);
+	}
 	/* Checks every field exactly as a receiver will. */
-	auto probe = encodeDatagram({ 0, config_.sessionId, 0 }, Message{ p });
+	auto probe = encodeDatagram(header(MessageType::Session, 0, now), Message{ p });
 	if (!probe)
 		return unexpected(probe.error());
 
@@ -87,6 +96,7 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 	unprovenRefilled_ = now;
 	lastIntra_ = SessionTime{ INT64_MIN / 2 };
 	running_ = true;
+	lastLong_ = SessionTime{ INT64_MIN / 2 };
 	nextSession_ = now;
 	lastSent_ = now;
 	passIndex_ = 0;
@@ -197,15 +207,35 @@ void SenderSession::charge(std::size_t size, bool priority, SessionTime now)
 
 /* ---- output ------------------------------------------------------------- */
 
+DatagramHeader SenderSession::header(MessageType type, uint32_t sequence, SessionTime now) const
+{
+	if (config_.wireVersion != kVersion2)
+		return { 0, config_.sessionId, sequence, kVersion };
+	uint8_t flags = config_.wireCrc ? kFlagCrc : 0;
+	/*
+	 * Long at first too: a receiver that missed the SESSION tracks the
+	 * stream from any long datagram and keeps what comes before its SESSION,
+	 * but drops short ones it cannot name. So until the destination answers
+	 * (it has the session), or for the first seconds to a group.
+	 */
+	const bool established = now - started_ >= config_.longHeaderStart &&
+				 (config_.groupDestination || !destination_ || destinationAnswers());
+	if (type == MessageType::Session || type == MessageType::Heartbeat || type == MessageType::Bye ||
+	    !established || now - lastLong_ >= config_.longHeaderInterval)
+		flags |= kFlagLong;
+	return { flags, config_.sessionId, sequence, kVersion2 };
+}
+
 SenderSession::SendVerdict SenderSession::trySend(std::vector<Outgoing> &out, const Message &message,
 						  std::optional<PeerId> to, Lane lane, SessionTime now)
 {
 	if (lane != Lane::Unpaced && exhausted())
 		return SendVerdict::Exhausted;
-	auto bytes = encodeDatagram({ 0, config_.sessionId, sequence_ }, message);
+	const MessageType type = messageType(message);
+	const DatagramHeader h = header(type, sequence_, now);
+	auto bytes = encodeDatagram(h, message);
 	if (!bytes)
 		return SendVerdict::EncodeFailed;
-	const MessageType type = messageType(message);
 	const std::size_t sealed = bytes->size() + (type == MessageType::Session ? config_.sessionSealGrowth : config_.sealGrowth);
 	const std::size_t wire = sealed + config_.ipHeaderSize;
 	if ((lane == Lane::Priority && !priorityFits(wire, now)) || (lane == Lane::Texture && !textureFits(wire, now)))
@@ -249,6 +279,8 @@ SenderSession::SendVerdict SenderSession::trySend(std::vector<Outgoing> &out, co
 	sequence_++;
 	datagramsSent_++;
 	lastSent_ = now;
+	if (!h.shortForm())
+		lastLong_ = now;
 	charge(wire, type != MessageType::BaseTexture, now);
 	stats_.sent.add(type, bytes->size(), config_.ipHeaderSize);
 	out.push_back(Outgoing{ std::move(*bytes), to, type });
@@ -824,7 +856,19 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 	}
 	const MessageType type = messageType(d->message);
 	stats_.received.add(type, bytes.size(), config_.ipHeaderSize);
-	if (!running_ || d->header.session != config_.sessionId) {
+	/*
+	 * A 16-bit tag does not name our session: the one short datagram we
+	 * take is a late joiner's REQUEST SESSION, which is treated as an
+	 * unproven one (it brings the stream's next repeat forward, to the
+	 * stream's destination, at most once per unprovenSessionGap).
+	 */
+	if (running_ && d->header.shortForm() && d->header.session == (config_.sessionId & kShortFieldMask) &&
+	    type == MessageType::Request && (std::get<Request>(d->message).what & kRequestSession)) {
+		stats_.refused++;
+		nextSession_ = std::min(nextSession_, std::max(now, lastSession_ + config_.unprovenSessionGap));
+		return;
+	}
+	if (!running_ || d->header.shortForm() || d->header.session != config_.sessionId) {
 		stats_.wrongSession++;
 		return;
 	}

@@ -194,6 +194,8 @@ void ReceiverCore::noteDrops(const proto::ReceiverStats &before, CoreClock::time
 				detail = proto::toString(static_cast<proto::DecodeError>(e));
 	} else if (s.staleSession != before.staleSession) {
 		why = "of an ended session";
+	} else if (s.unknownTag != before.unknownTag) {
+		why = "a short header not of the tracked stream (it is picked up at its next long header)";
 	} else if (s.wrongAddress != before.wrongAddress) {
 		why = "of the live session, from an address that is not its sender's";
 	} else if (s.candidates != before.candidates && s.takeovers == before.takeovers) {
@@ -221,6 +223,15 @@ void ReceiverCore::noteDrops(const proto::ReceiverStats &before, CoreClock::time
 		       held ? fmt::format("; {} more dropped since the last such line", held) : "");
 }
 
+/*
+ * Lookahead (the selector's window), the sender's --max-delay-ms (keyframes
+ * it holds to share a datagram; v2 SESSION says it) and our jitter margin.
+ */
+double ReceiverCore::playoutDelaySeconds(double fps) const
+{
+	return params_.lookahead / fps + params_.maxDelayMs / 1000.0 + config_.jitterMs / 1000.0;
+}
+
 void ReceiverCore::onSessionStarted(const proto::SessionStarted &s, CoreClock::time_point now)
 {
 	params_ = s.params;
@@ -240,7 +251,7 @@ void ReceiverCore::onSessionStarted(const proto::SessionStarted &s, CoreClock::t
 	const double fps = static_cast<double>(params_.frameRateNum) / params_.frameRateDen;
 	PlayoutConfig pc;
 	pc.fps = fps;
-	pc.delay = std::chrono::microseconds(static_cast<int64_t>((params_.lookahead / pc.fps + config_.jitterMs / 1000.0) * 1e6));
+	pc.delay = std::chrono::microseconds(static_cast<int64_t>(playoutDelaySeconds(pc.fps) * 1e6));
 	playout_ = Playout(pc);
 	track_ = FeatureTrack();
 	texture_.clear();
@@ -435,6 +446,7 @@ nlohmann::json ReceiverCore::statsJson() const
 	j["duplicates"] = s.duplicates;
 	j["reordered"] = s.reordered;
 	j["stale_session"] = s.staleSession;
+	j["unknown_tag"] = s.unknownTag;
 	j["keyframes"] = { { "received", s.keyframesReceived }, { "repaired", s.keyframesRecovered },
 			   { "lost", s.keyframesLost } };
 	j["frames"] = { { "rendered", framesRendered_ }, { "reconstructed", reconstructed_ },
@@ -475,7 +487,8 @@ nlohmann::json ReceiverCore::statsJson() const
 	}
 	if (haveSession_) {
 		const double fps = playout_.fps();
-		lat["playout_delay_ms"] = (params_.lookahead / fps + config_.jitterMs / 1000.0) * 1000.0;
+		lat["playout_delay_ms"] = playoutDelaySeconds(fps) * 1000.0;
+		lat["max_delay_ms"] = params_.maxDelayMs;
 		lat["lookahead_ms"] = params_.lookahead / fps * 1000.0;
 	}
 	j["latency_ms"] = lat;

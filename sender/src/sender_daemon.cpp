@@ -128,9 +128,17 @@ int SenderDaemon::setUp()
 	/* The flags check these too; a config built in code must not get past them (a NaN duration is UB). */
 	const double repeat = config_.textureRepeatSeconds;
 	if (!std::isfinite(repeat) || !(repeat == 0 || (repeat >= 1 && repeat <= 3600)) || config_.maxDelayMs < 0 ||
-	    config_.maxDelayMs > 1000 || !std::isfinite(config_.maxKbps) || config_.maxKbps < 0) {
+	    config_.maxDelayMs > 1000 || !std::isfinite(config_.maxKbps) || config_.maxKbps < 0 ||
+	    config_.wireVersion < 0 || config_.wireVersion > 2) {
 		FW_LOG(Net, error, "bad configuration: texture repeat {} s (0 or 1 to 3600), max delay {} ms (0 to 1000), "
-				   "max kbit/s {}", repeat, config_.maxDelayMs, config_.maxKbps);
+				   "max kbit/s {}, wire version {} (1 or 2)", repeat, config_.maxDelayMs, config_.maxKbps,
+		       config_.wireVersion);
+		return kSenderExitUsage;
+	}
+	const bool secure = !config_.keyFile.empty() || !config_.keyEnv.empty();
+	if (secure && config_.wireVersion == 2) {
+		FW_LOG(Net, error, "--wire-version 2 with a key: the secure mode speaks wire version 1 "
+				   "(sealing v2's short headers is not specified yet)");
 		return kSenderExitUsage;
 	}
 	if (isCameraSpec(config_.input)) {
@@ -190,6 +198,10 @@ int SenderDaemon::setUp()
 	sessionConfig_.redundancy = config_.redundancy;
 	sessionConfig_.adaptiveRedundancy = config_.adaptiveRedundancy;
 	sessionConfig_.maxDelay = std::chrono::milliseconds(config_.maxDelayMs);
+	/* UDP and TCP carry checksums of their own, so v2 goes without its CRC. */
+	sessionConfig_.wireVersion = static_cast<uint8_t>(config_.wireVersion != 0 ? config_.wireVersion
+										 : secure_ ? proto::kVersion : proto::kVersion2);
+	sessionConfig_.wireCrc = false;
 	/*
 	 * A unicast receiver that answers asks for SESSION when it needs it:
 	 * once one has, the repeats can be sparse. A multicast group may hold

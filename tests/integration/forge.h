@@ -168,12 +168,19 @@ inline Bytes encode(uint32_t session, uint32_t sequence, const proto::Message &m
 struct Header {
 	uint8_t type = 0, flags = 0;
 	uint32_t session = 0, sequence = 0;
+	/* v2 short form: session and sequence hold only their low 16 bits. */
+	bool shortForm = false;
 };
 
-/* The clear header of a plain or sealed datagram. */
+/* The clear header of a plain or sealed datagram, v1 or v2 (both forms). */
 inline std::optional<Header> peek(std::span<const uint8_t> b)
 {
-	if (b.size() < 11 || b[0] != 0xfc || (b[1] >> 4) != 1)
+	if (b.size() < 7 || b[0] != 0xfc)
+		return std::nullopt;
+	const uint8_t version = b[1] >> 4;
+	if (version == 2 && (b[2] & proto::kFlagLong) == 0)
+		return Header{ static_cast<uint8_t>(b[1] & 15), b[2], get16(b, 3), get16(b, 5), true };
+	if (b.size() < 11 || (version != 1 && version != 2))
 		return std::nullopt;
 	return Header{ static_cast<uint8_t>(b[1] & 15), b[2], get32(b, 3), get32(b, 7) };
 }
@@ -516,10 +523,19 @@ private:
 	{
 		while (running_) {
 			if (auto d = towardSender_.receive(Ms(5))) {
-				const auto h = peek(d->second);
+				auto h = peek(d->second);
 				{
 					std::lock_guard lock(mutex_);
 					live_.senderPort = d->first;
+					/* An on-path observer extends v2's short fields as a receiver does. */
+					if (h && h->shortForm) {
+						if (live_.datagrams == 0 || h->session != (live_.session & 0xffff))
+							h.reset();
+						else
+							*h = Header{ h->type, h->flags, live_.session,
+								     proto::extend16(static_cast<uint16_t>(h->sequence),
+										     live_.newestSequence + 1) };
+					}
 					if (h) {
 						if (live_.datagrams == 0 || h->session != live_.session ||
 						    static_cast<int32_t>(h->sequence - live_.newestSequence) > 0)

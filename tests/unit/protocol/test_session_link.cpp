@@ -9,6 +9,7 @@
 #include <set>
 #include <vector>
 
+#include "facewire/protocol/keyframe_coding.h"
 #include "facewire/protocol/receiver_session.h"
 #include "facewire/protocol/sender_session.h"
 
@@ -254,11 +255,24 @@ TEST(SessionLink, ThirtyPercentLossKeepsRunning)
 	EXPECT_GT(s.sequenceLost, 0u);
 }
 
-TEST(SessionLink, GarbageIsCountedAndChangesNothing)
+/*
+ * Corruption in flight: v1's CRC, or v2's where the transport has no
+ * checksum (wireCrc), turns it into a counted drop. v2 short headers from
+ * the start (longHeaderStart 0), so both header forms are corrupted.
+ */
+class SessionLinkGarbage : public ::testing::TestWithParam<uint8_t>
+{
+};
+
+TEST_P(SessionLinkGarbage, IsCountedAndChangesNothing)
 {
 	const auto tex = makeTexture(5000, 3);
-	Link clean(senderConfig(0x55), {}, {}, {}, 5);
-	Link dirty(senderConfig(0x55), {}, {}, {}, 5);
+	SenderConfig sc = senderConfig(0x55);
+	sc.wireVersion = GetParam();
+	sc.wireCrc = true;
+	sc.longHeaderStart = 0s;
+	Link clean(sc, {}, {}, {}, 5);
+	Link dirty(sc, {}, {}, {}, 5);
 	ASSERT_TRUE(clean.sender.start(baseParams(), tex, 0us).ok());
 	ASSERT_TRUE(dirty.sender.start(baseParams(), tex, 0us).ok());
 	clean.run(0us, 3s);
@@ -293,6 +307,8 @@ TEST(SessionLink, GarbageIsCountedAndChangesNothing)
 	EXPECT_EQ(dirty.texture, clean.texture);
 	EXPECT_EQ(dirty.records, clean.records);
 }
+
+INSTANTIATE_TEST_SUITE_P(SessionLink, SessionLinkGarbage, ::testing::Values(kVersion, kVersion2));
 
 TEST(SessionLink, LateReceiverWithoutReturnPathUsesRepeats)
 {
@@ -969,4 +985,151 @@ TEST(SessionLink, NextWakeupIsAheadDuringRepeatedPassesToAGroup)
 		EXPECT_EQ(wakeupsInPast, 0u) << maxDelay.count();
 		EXPECT_GE(link.sender.stats().texturePasses, 3u) << maxDelay.count();
 	}
+}
+
+/* ---- wire format v2 (docs/protocol.md section 11) ------------------------- */
+
+namespace {
+
+struct FormCount {
+	std::size_t longForm = 0, shortForm = 0, v1 = 0;
+	SessionTime longestGapBetweenLong{ 0 };
+};
+
+/* Runs a link and tallies the header forms the sender used, after `from`. */
+FormCount runCountingForms(Link &link, SessionTime t0, SessionTime t1, SessionTime from)
+{
+	FormCount c;
+	SessionTime lastLong = from;
+	for (SessionTime t = t0; t < t1; t += 1ms) {
+		if ((t.count() / 1000) % link.periodMs == 0) {
+			KeyframeRecord r = makeRecord(link.nextFrame, link.rng);
+			link.nextFrame += 3;
+			EXPECT_TRUE(link.sender.pushKeyframe(r, t).ok());
+			link.pushed[r.frame] = r;
+		}
+		for (auto &o : link.sender.poll(t)) {
+			auto d = decodeDatagram(o.bytes);
+			EXPECT_TRUE(d.ok());
+			if (d && t >= from) {
+				if (d->header.version == kVersion)
+					c.v1++;
+				else if (d->header.shortForm())
+					c.shortForm++;
+				else {
+					c.longForm++;
+					c.longestGapBetweenLong = std::max(c.longestGapBetweenLong, t - lastLong);
+					lastLong = t;
+				}
+			}
+			if (!o.to || *o.to == link.receiverId)
+				if (link.receiverOn)
+					link.downPipe.send(std::move(o.bytes), t);
+		}
+		for (auto &bytes : link.downPipe.arrived(t))
+			link.take(link.receiver.onDatagram(kSender, bytes, t));
+		ReceiverPoll p = link.receiver.poll(t);
+		link.take(std::move(p.events));
+		for (auto &o : p.send)
+			link.upPipe.send(std::move(o.bytes), t);
+		for (auto &bytes : link.upPipe.arrived(t))
+			link.sender.onDatagram(link.receiverId, bytes, t);
+	}
+	return c;
+}
+
+} /* namespace */
+
+TEST(SessionLinkV2, ShortHeadersOnceEstablishedLongOnesEverySecond)
+{
+	SenderConfig sc = senderConfig(0x2a2a0001);
+	/* Across the 16-bit wrap of the sequence, and then the 32-bit one. */
+	sc.initialSequence = 0xffffff80;
+	sc.maxDelay = 100ms;
+	Link link(sc, {}, { 0.10, 0.05, 20ms }, { 0.10, 0, 0ms }, 41);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(6000, 42), 0us).ok());
+	const FormCount c = runCountingForms(link, 0us, 12s, 4s);
+	EXPECT_EQ(c.v1, 0u);
+	/* Here SESSION repeats every second and keyframes share datagrams (5 a second): the rest is short. */
+	EXPECT_GE(c.shortForm, 4 * c.longForm) << c.longForm;
+	/* At least one long header a second (plus the 20 ms of jitter and a poll step). */
+	EXPECT_LE(c.longestGapBetweenLong, 1100ms);
+	EXPECT_EQ(link.receiver.params().maxDelayMs, 100);
+	EXPECT_EQ(link.receiver.stats().unknownTag, 0u);
+	EXPECT_EQ(link.receiver.stats().keyframesLost, 0u);
+	std::size_t missing = 0;
+	for (const auto &[frame, rec] : link.pushed) {
+		auto it = link.records.find(frame);
+		if (it == link.records.end())
+			missing += frame + 12 < link.nextFrame ? 1 : 0;
+		else
+			EXPECT_EQ(it->second, rec);
+	}
+	EXPECT_EQ(missing, 0u);
+}
+
+TEST(SessionLinkV2, LateJoinerAsksWithTheTagAndGetsTheSession)
+{
+	SenderConfig sc = senderConfig(0x2a2a0002);
+	/* No repeat would come for half a minute: only the late joiner's short REQUEST brings it. */
+	sc.sessionRepeat = 30s;
+	sc.sessionRepeatHandshaken = 30s;
+	sc.heartbeatInterval = 0s;
+	sc.longHeaderInterval = 30s;
+	Link link(sc, {}, {}, {}, 43);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 44), 0us).ok());
+	link.receiverOn = false;
+	link.run(0us, 5s);
+	link.receiverOn = true;
+	const uint64_t requestsBefore = link.receiver.stats().requestsSent;
+	SessionTime joined = 0us;
+	for (SessionTime t = 5s; t < 8s && joined == 0us; t += 1ms) {
+		link.run(t, t + 1ms);
+		if (link.receiver.active())
+			joined = t;
+	}
+	ASSERT_TRUE(link.receiver.active());
+	EXPECT_LT(joined - 5s, 300ms);
+	EXPECT_GT(link.receiver.stats().unknownTag, 0u);
+	EXPECT_GT(link.receiver.stats().requestsSent, requestsBefore);
+	EXPECT_GT(link.sender.stats().refused, 0u);
+}
+
+TEST(SessionLinkV2, ShortDatagramsOfAnotherTagOrAddressAreCountedNotTaken)
+{
+	SenderConfig sc = senderConfig(0x2a2a0003);
+	sc.longHeaderStart = 0s;
+	Link link(sc, {}, {}, {}, 45);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 46), 0us).ok());
+	link.run(0us, 2s);
+	ASSERT_TRUE(link.receiver.active());
+	const auto records = link.records;
+	KeyframeMessage m;
+	m.records.push_back(codeIntra(makeRecord(link.nextFrame + 3, link.rng)));
+	/* The live tag from another address, and another tag from the sender's. */
+	const DatagramHeader wrongTag{ 0, 0x2a2a0003 ^ 0x1, 0, kVersion2 };
+	const DatagramHeader liveTag{ 0, 0x2a2a0003, 0, kVersion2 };
+	const auto a = encodeDatagram(wrongTag, Message{ m });
+	const auto b = encodeDatagram(liveTag, Message{ m });
+	ASSERT_TRUE(a.ok() && b.ok());
+	const uint64_t before = link.receiver.stats().unknownTag;
+	link.take(link.receiver.onDatagram(kSender, *a, 2s));
+	link.take(link.receiver.onDatagram(kSender + 7, *b, 2s));
+	EXPECT_EQ(link.receiver.stats().unknownTag, before + 2);
+	EXPECT_EQ(link.records, records);
+}
+
+TEST(SessionLinkV2, VersionOneStillWorksEndToEnd)
+{
+	SenderConfig sc = senderConfig(0x2a2a0004);
+	sc.wireVersion = kVersion;
+	sc.maxDelay = 100ms;
+	Link link(sc, {}, { 0.10, 0.05, 20ms }, { 0.10, 0, 0ms }, 47);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(6000, 48), 0us).ok());
+	const FormCount c = runCountingForms(link, 0us, 6s, 0us);
+	EXPECT_EQ(c.longForm + c.shortForm, 0u);
+	EXPECT_GT(c.v1, 0u);
+	/* v1's SESSION cannot say it: receivers must be told (--jitter-ms). */
+	EXPECT_EQ(link.receiver.params().maxDelayMs, 0);
+	EXPECT_EQ(link.receiver.stats().keyframesLost, 0u);
 }

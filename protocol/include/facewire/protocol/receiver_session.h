@@ -140,6 +140,7 @@ struct ReceiverStats {
 	uint64_t tooOld = 0;		/* behind the sequence window */
 	uint64_t tooFar = 0;		/* implausible forward jump */
 	uint64_t staleSession = 0;	/* data of a retired session id */
+	uint64_t unknownTag = 0;	/* v2 short headers not of the tracked stream from its sender */
 	uint64_t unexpected = 0;	/* message types a receiver does not take */
 	uint64_t noSession = 0;		/* fragments before the SESSION */
 	uint64_t textureErrors = 0;	/* fragments the reassembler refused */
@@ -251,6 +252,8 @@ private:
 	void onFragment(const TextureFragment &f, SessionTime now, std::vector<ReceiverEvent> &events);
 	/* The one place a datagram leaves: to `peer`, within `budget` until it is validated. */
 	bool send(ReceiverPoll &out, PeerId peer, AmplificationBudget &budget, uint32_t session, const Message &m);
+	bool send(ReceiverPoll &out, PeerId peer, AmplificationBudget &budget, const DatagramHeader &header,
+		  const Message &m);
 	Heartbeat heartbeat() const;
 	SessionTime heartbeatGap(uint64_t token, unsigned repeats) const;
 	std::optional<Nack> dueNack(SessionTime now, bool &exhausted);
@@ -276,6 +279,15 @@ private:
 	unsigned tokenRepeats_ = 0;	/* HEARTBEATs still to carry a new token at the handshake pace */
 	bool wantSessionReply_ = false;	/* taken over: ask for SESSION (and with it the base keyframe) */
 	std::vector<Candidate> candidates_;
+	/* v2, nothing tracked: the address whose short datagrams we heard, asked for its SESSION. */
+	struct TagQuery {
+		PeerId peer = 0;
+		uint16_t tag = 0;
+		AmplificationBudget budget;
+		SessionTime lastSeen{ 0 };
+		SessionTime lastRequest{ INT64_MIN / 2 };
+	};
+	std::optional<TagQuery> tagQuery_;
 
 	SequenceWindow window_;
 	uint32_t nextRelease_ = 0;

@@ -25,6 +25,20 @@ struct SenderConfig {
 	/* Random per session, chosen by the caller (a new one after every restart). */
 	uint32_t sessionId = 0;
 	/*
+	 * The stream's wire format, 1 or 2 (docs/protocol.md section 11); the
+	 * return path is read in either. v2: a CRC-32C trailer only with
+	 * wireCrc (for a transport without a checksum of its own), and the long
+	 * header for SESSION, HEARTBEAT, BYE and whenever the last long one is
+	 * longHeaderInterval old, so a receiver that missed the SESSION learns
+	 * the full session id within that; and every datagram for the first
+	 * longHeaderStart of the session and, to a unicast destination, until
+	 * it answers.
+	 */
+	uint8_t wireVersion = kVersion2;
+	bool wireCrc = false;
+	SessionTime longHeaderInterval = std::chrono::seconds(1);
+	SessionTime longHeaderStart = std::chrono::seconds(3);
+	/*
 	 * The first datagram's sequence number: random per session, chosen by
 	 * the caller, so that "echo a sequence number we sent" proves a peer
 	 * sees the stream rather than that it guessed 0.
@@ -255,6 +269,8 @@ private:
 	 * bucket), an unproven peer's 3x budget and the session's datagram
 	 * limit are all checked here, and nowhere else.
 	 */
+	/* The header the next datagram of this type gets (its form, in v2). */
+	DatagramHeader header(MessageType type, uint32_t sequence, SessionTime now) const;
 	SendVerdict trySend(std::vector<Outgoing> &out, const Message &message, std::optional<PeerId> to, Lane lane,
 			    SessionTime now);
 	bool echoValid(uint32_t echo) const;
@@ -315,6 +331,7 @@ private:
 	SessionTime nextSession_{ 0 };
 	SessionTime lastSession_{ INT64_MIN / 2 };
 	SessionTime lastSent_{ 0 };
+	SessionTime lastLong_{ INT64_MIN / 2 };	/* v2: when a long header last went out */
 	/* Stream pass over the texture: the next index, or none. */
 	std::optional<uint16_t> passIndex_;
 	SessionTime nextPass_ = kNever;

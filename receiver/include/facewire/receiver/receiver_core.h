@@ -93,6 +93,7 @@ private:
 		return std::chrono::duration_cast<protocol::SessionTime>(now - start_);
 	}
 	void handle(const protocol::ReceiverEvent &event, CoreClock::time_point now, CoreStep &step);
+	double playoutDelaySeconds(double fps) const;
 	void onSessionStarted(const protocol::SessionStarted &s, CoreClock::time_point now);
 	bool textureWait(CoreClock::time_point now) const;
 	void render(int64_t frame, CoreClock::time_point now);

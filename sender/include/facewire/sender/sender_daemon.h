@@ -36,6 +36,8 @@ struct SenderDaemonConfig {
 	bool adaptiveRedundancy = true;
 	/* A keyframe waits up to this long to share a datagram with the next (0: none; receivers add it to --jitter-ms). */
 	int maxDelayMs = 0;
+	/* Wire format 1 or 2; 0 = 2, or 1 in the secure mode (v2 sealing is not specified yet). */
+	int wireVersion = 0;
 	/*
 	 * The whole texture again this long after a pass (0: never), for late
 	 * joiners without a return path; skipped while a unicast destination
