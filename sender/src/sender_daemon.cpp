@@ -579,6 +579,7 @@ void SenderDaemon::writeStats()
 	j["texture_passes"] = s.texturePasses;
 	j["texture_repeats_skipped"] = s.textureRepeatsSkipped;
 	j["max_keyframe_delay_ms"] = static_cast<double>(s.maxKeyframeDelay.count()) / 1000.0;
+	j["wire_version"] = sessionConfig_.wireVersion;
 	j["secure_open_errors"] = openErrors_;
 	j["link"] = { { "datagrams_sent", link_->counters().datagramsSent },
 		      { "wire_bytes_sent", link_->counters().wireBytesSent },

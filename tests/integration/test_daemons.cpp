@@ -234,6 +234,11 @@ TEST(Daemons, BadArgumentsAreClearErrors)
 	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--texture-repeat", "-1" }), 2);
 	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--texture-repeat", "0.001" }), 2);
 	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--max-delay-ms", "1001" }), 2);
+	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--wire-version", "3" }), 2);
+	/* The secure mode speaks v1 until sealing v2 is specified: asking for v2 with a key is a usage error. */
+	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--key-env", "FACEWIRE_TEST_KEY",
+					    "--wire-version", "2" }),
+		  2);
 	/* CLI::Range lets NaN through (every comparison with it is false): finiteRange does not. */
 	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--quant-step", "nan" }), 2);
 	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--texture-repeat", "nan" }), 2);
@@ -356,25 +361,41 @@ TEST(Daemons, ReceiverAndSenderRestartsRecover)
 	EXPECT_LT(t[1]["first_frame_s"].get<double>() - t[1]["heard_s"].get<double>(), 1.0) << t.dump();
 }
 
+/*
+ * Held up to 300 ms for company. Wire v2's SESSION tells the receiver, which
+ * adds it to its playout delay; with v1 the operator raises --jitter-ms.
+ */
 TEST(Daemons, KeyframesSharingDatagramsAllArrive)
 {
 	REQUIRE_CLIP();
-	const int port = freePort();
-	const std::string addr = "udp://127.0.0.1:" + std::to_string(port);
-	const fs::path txStats = scratch() / "held-tx.json";
-	/* Held up to 300 ms for company: the receiver's playout delay grows by as much. */
-	const PairRun r = runPair("held", addr, addr, { "--jitter-ms", "325" },
-				  { "--frames", "120", "--max-delay-ms", "300", "--stats-json", txStats.string() });
-	ASSERT_EQ(r.senderCode, 0);
-	ASSERT_EQ(r.receiverCode, 0);
-	const json tx = readJson(txStats);
-	const int keyframes = tx["keyframes"].get<int>();
-	EXPECT_EQ(static_cast<int>(r.out.frames.size()), tx["frames"].get<int>());
-	EXPECT_EQ(r.rxStats["keyframes"]["received"].get<int>(), keyframes);
-	EXPECT_EQ(r.rxStats["keyframes"]["lost"].get<int>(), 0);
-	/* Keyframes 2-5 frames (67-167 ms) apart, held up to 300 ms: two or three to a datagram. */
-	EXPECT_LT(tx["sent"]["keyframe"]["datagrams"].get<int>(), keyframes * 6 / 10) << tx.dump();
-	EXPECT_LE(tx["max_keyframe_delay_ms"].get<double>(), 300.0 + 20.0 * timingSlack());
+	for (const int version : { 2, 1 }) {
+		SCOPED_TRACE("wire version " + std::to_string(version));
+		const int port = freePort();
+		const std::string addr = "udp://127.0.0.1:" + std::to_string(port);
+		const std::string name = "held-v" + std::to_string(version);
+		const fs::path txStats = scratch() / (name + "-tx.json");
+		const std::vector<std::string> rxArgs = version == 1 ? std::vector<std::string>{ "--jitter-ms", "325" }
+								      : std::vector<std::string>{};
+		const PairRun r = runPair(name, addr, addr, rxArgs,
+					  { "--frames", "120", "--max-delay-ms", "300", "--wire-version", std::to_string(version),
+					    "--stats-json", txStats.string() });
+		ASSERT_EQ(r.senderCode, 0);
+		ASSERT_EQ(r.receiverCode, 0);
+		const json tx = readJson(txStats);
+		EXPECT_EQ(tx["wire_version"].get<int>(), version);
+		const int keyframes = tx["keyframes"].get<int>();
+		EXPECT_EQ(static_cast<int>(r.out.frames.size()), tx["frames"].get<int>());
+		EXPECT_EQ(r.rxStats["keyframes"]["received"].get<int>(), keyframes);
+		EXPECT_EQ(r.rxStats["keyframes"]["lost"].get<int>(), 0);
+		EXPECT_EQ(r.rxStats["unknown_tag"].get<int>(), 0);
+		EXPECT_EQ(r.rxStats["latency_ms"]["max_delay_ms"].get<int>(), version == 2 ? 300 : 0);
+		/* Either way the playout waits for the held keyframes: none is played late (skipped). */
+		EXPECT_GE(r.rxStats["latency_ms"]["playout_delay_ms"].get<double>(), 300.0 + 166.0);
+		EXPECT_EQ(r.rxStats["frames"]["skipped"].get<int>(), 0);
+		/* Keyframes 2-5 frames (67-167 ms) apart, held up to 300 ms: two or three to a datagram. */
+		EXPECT_LT(tx["sent"]["keyframe"]["datagrams"].get<int>(), keyframes * 6 / 10) << tx.dump();
+		EXPECT_LE(tx["max_keyframe_delay_ms"].get<double>(), 300.0 + 20.0 * timingSlack());
+	}
 }
 
 TEST(Daemons, SixteenKbitLinkTextureInSecondsKeyframesKeepFlowing)
