@@ -318,6 +318,8 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		if (v != SendVerdict::Sent)
 			break;
 		const std::size_t size = out.back().bytes.size();
+		/* The encoder's message: the new record first, then the redundancy. */
+		countParts(out.back().bytes, { keyframes_.front().message.records.front() });
 		lastKeyframeSize_ = std::max(lastKeyframeSize_, size);
 		keyframesSized_++;
 		meanKeyframeSize_ += (double(size) - meanKeyframeSize_) / double(std::min<uint64_t>(keyframesSized_, 64));
@@ -365,7 +367,7 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		p.lastSessionReply = now;
 		/* A receiver that asks for SESSION joined late: it needs the base frame's points too. */
 		if (baseKeyframe_)
-			(void)trySend(out, Message{ *baseKeyframe_ }, id, Lane::Priority, now);
+			(void)sendBaseKeyframe(out, id, now);
 		/* ... and the capture clock, rather than wait up to clockReportInterval for it. */
 		if (clockTime_ != 0)
 			(void)trySend(out, Message{ heartbeat() }, id, Lane::Priority, now);
@@ -380,7 +382,7 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 	for (auto &[id, p] : peers_) {
 		if (!p.wantBase || !baseKeyframe_ || now - p.lastBaseSent < std::chrono::seconds(1))
 			continue;
-		if (trySend(out, Message{ *baseKeyframe_ }, id, Lane::Priority, now) != SendVerdict::Sent)
+		if (sendBaseKeyframe(out, id, now) != SendVerdict::Sent)
 			break;
 		p.wantBase = false;
 		p.baseSent = true;
@@ -417,7 +419,7 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		 * for receivers that joined after it went by.
 		 */
 		if (baseKeyframe_ && stats_.texturePasses > 0)
-			(void)trySend(out, Message{ *baseKeyframe_ }, std::nullopt, Lane::Priority, now);
+			(void)sendBaseKeyframe(out, std::nullopt, now);
 	}
 	while (!blocked && passIndex_) {
 		if (trySend(out, Message{ texture_->fragment(*passIndex_) }, std::nullopt, Lane::Texture, now) != SendVerdict::Sent)
@@ -491,6 +493,7 @@ void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime no
 		if (v != SendVerdict::Sent)
 			return;
 		const std::size_t size = out.back().bytes.size();
+		countParts(out.back().bytes, std::vector<CodedKeyframe>(fresh.end() - static_cast<std::ptrdiff_t>(take), fresh.end()));
 		lastKeyframeSize_ = std::max(lastKeyframeSize_, size);
 		keyframesSized_++;
 		meanKeyframeSize_ += (double(size) - meanKeyframeSize_) / double(std::min<uint64_t>(keyframesSized_, 64));
@@ -504,6 +507,39 @@ void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime no
 			keyframes_.pop_front();
 		}
 	}
+}
+
+/* The base frame's intra record again, for late joiners: all of it counts as redundancy. */
+SenderSession::SendVerdict SenderSession::sendBaseKeyframe(std::vector<Outgoing> &out, std::optional<PeerId> to,
+							    SessionTime now)
+{
+	const SendVerdict v = trySend(out, Message{ *baseKeyframe_ }, to, Lane::Priority, now);
+	if (v == SendVerdict::Sent)
+		countParts(out.back().bytes, {});
+	return v;
+}
+
+void SenderSession::countParts(std::span<const uint8_t> sent, std::vector<CodedKeyframe> fresh)
+{
+	auto d = decodeDatagram(sent);
+	if (!d)
+		return;
+	const std::size_t overhead = datagramOverhead(d->header);
+	const std::size_t fixed = d->header.version == kVersion2 ? kKeyframeV2BodyFixedSize : kKeyframeBodyFixedSize;
+	std::size_t alone = overhead + fixed;
+	if (!fresh.empty()) {
+		auto bytes = encodeDatagram(d->header, Message{ KeyframeMessage{ params_.pointCount, std::move(fresh) } });
+		if (!bytes)
+			return;
+		alone = bytes->size();
+	}
+	if (alone > sent.size() || alone < overhead + fixed)
+		return;
+	SenderStats::KeyframeParts &k = stats_.keyframeParts;
+	k.header += overhead;
+	k.fixed += fixed;
+	k.newRecords += alone - overhead - fixed;
+	k.redundant += sent.size() - alone;
 }
 
 std::vector<Outgoing> SenderSession::stop(SessionTime now, ByeReason reason)

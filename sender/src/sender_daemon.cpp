@@ -580,6 +580,11 @@ void SenderDaemon::writeStats()
 	j["texture_repeats_skipped"] = s.textureRepeatsSkipped;
 	j["max_keyframe_delay_ms"] = static_cast<double>(s.maxKeyframeDelay.count()) / 1000.0;
 	j["wire_version"] = sessionConfig_.wireVersion;
+	const auto &kp = s.keyframeParts;
+	const uint64_t kd = s.sent.byType[static_cast<int>(proto::MessageType::Keyframe)].datagrams;
+	j["keyframe_parts"] = { { "datagrams", kd }, { "udp_ip", kd * sessionConfig_.ipHeaderSize },
+				{ "header", kp.header }, { "fixed", kp.fixed }, { "new_records", kp.newRecords },
+				{ "redundant_records", kp.redundant } };
 	j["secure_open_errors"] = openErrors_;
 	j["link"] = { { "datagrams_sent", link_->counters().datagramsSent },
 		      { "wire_bytes_sent", link_->counters().wireBytesSent },

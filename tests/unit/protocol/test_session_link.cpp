@@ -1038,6 +1038,16 @@ FormCount runCountingForms(Link &link, SessionTime t0, SessionTime t1, SessionTi
 	return c;
 }
 
+/* The parts of the KEYFRAME bytes add up to them, and redundancy is there. */
+void expectPartsAddUp(const SenderStats &s)
+{
+	const auto &k = s.keyframeParts;
+	const TypeCounters &kf = s.sent.byType[static_cast<int>(MessageType::Keyframe)];
+	EXPECT_EQ(k.header + k.fixed + k.newRecords + k.redundant, kf.bytes);
+	EXPECT_GT(k.newRecords, 0u);
+	EXPECT_GT(k.redundant, 0u);
+}
+
 } /* namespace */
 
 TEST(SessionLinkV2, ShortHeadersOnceEstablishedLongOnesEverySecond)
@@ -1056,6 +1066,10 @@ TEST(SessionLinkV2, ShortHeadersOnceEstablishedLongOnesEverySecond)
 	EXPECT_LE(c.longestGapBetweenLong, 1100ms);
 	EXPECT_EQ(link.receiver.params().maxDelayMs, 100);
 	EXPECT_EQ(link.receiver.stats().unknownTag, 0u);
+	expectPartsAddUp(link.sender.stats());
+	/* Mostly short headers: under 9 bytes a datagram on average (7 short, 11 long). */
+	const auto &kp = link.sender.stats().keyframeParts;
+	EXPECT_LT(kp.header, 9 * link.sender.stats().sent.byType[static_cast<int>(MessageType::Keyframe)].datagrams);
 	EXPECT_EQ(link.receiver.stats().keyframesLost, 0u);
 	std::size_t missing = 0;
 	for (const auto &[frame, rec] : link.pushed) {
@@ -1132,4 +1146,7 @@ TEST(SessionLinkV2, VersionOneStillWorksEndToEnd)
 	/* v1's SESSION cannot say it: receivers must be told (--jitter-ms). */
 	EXPECT_EQ(link.receiver.params().maxDelayMs, 0);
 	EXPECT_EQ(link.receiver.stats().keyframesLost, 0u);
+	expectPartsAddUp(link.sender.stats());
+	EXPECT_EQ(link.sender.stats().keyframeParts.header,
+		  kOverhead * link.sender.stats().sent.byType[static_cast<int>(MessageType::Keyframe)].datagrams);
 }

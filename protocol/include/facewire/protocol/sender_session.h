@@ -155,6 +155,15 @@ struct SenderStats {
 	uint64_t texturePasses = 0;	/* complete passes to the stream destination */
 	uint64_t textureRepeatsSkipped = 0;	/* repeat passes not sent: the destination answers */
 	SessionTime maxKeyframeDelay{ 0 };	/* longest time a keyframe waited for the rate limit */
+	/*
+	 * What KEYFRAME datagrams' bytes went on (UDP/IP headers are
+	 * ipHeaderSize each): our header and CRC, the fixed body (frame, and
+	 * v1's point count), the new records, and the redundant ones (the
+	 * datagram's size less its size with the new records alone).
+	 */
+	struct KeyframeParts {
+		uint64_t header = 0, fixed = 0, newRecords = 0, redundant = 0;
+	} keyframeParts;
 	unsigned redundancy = 0;		/* records per KEYFRAME datagram now */
 	uint64_t redundancyChanges = 0;
 	double reportedLoss = 0;		/* the worst handshaken receiver's, smoothed */
@@ -269,6 +278,9 @@ private:
 	 * bucket), an unproven peer's 3x budget and the session's datagram
 	 * limit are all checked here, and nowhere else.
 	 */
+	SendVerdict sendBaseKeyframe(std::vector<Outgoing> &out, std::optional<PeerId> to, SessionTime now);
+	/* Adds a sent KEYFRAME datagram to stats_.keyframeParts; fresh: its new records. */
+	void countParts(std::span<const uint8_t> sent, std::vector<CodedKeyframe> fresh);
 	/* The header the next datagram of this type gets (its form, in v2). */
 	DatagramHeader header(MessageType type, uint32_t sequence, SessionTime now) const;
 	SendVerdict trySend(std::vector<Outgoing> &out, const Message &message, std::optional<PeerId> to, Lane lane,
