@@ -13,10 +13,60 @@
 namespace facewire::protocol {
 
 /*
+ * The codes built on raw bits, over any source of them (a byte buffer here,
+ * the range coder's direct bits in v2): Derived provides bits(n, v) and
+ * fail(e), which records why and returns false.
+ */
+template<typename Derived>
+class BitCodeReader
+{
+public:
+	bool bit(bool &b)
+	{
+		uint32_t v;
+		if (!self().bits(1, v))
+			return false;
+		b = v != 0;
+		return true;
+	}
+
+	bool expGolomb(uint32_t &v)
+	{
+		/* Up to 31 zeros, a one, and the 31 bits after it. */
+		unsigned zeros = 0;
+		for (;;) {
+			uint32_t b;
+			if (!self().bits(1, b))
+				return false;
+			if (b)
+				break;
+			if (++zeros > 31)
+				return self().fail(DecodeError::BadValue);
+		}
+		uint32_t tail = 0;
+		if (!self().bits(zeros, tail))
+			return false;
+		v = static_cast<uint32_t>(((uint64_t{ 1 } << zeros) | tail) - 1);
+		return true;
+	}
+	bool signedExpGolomb(int32_t &v)
+	{
+		uint32_t u;
+		if (!expGolomb(u))
+			return false;
+		v = unzigzag(u);
+		return true;
+	}
+
+private:
+	Derived &self() { return static_cast<Derived &>(*this); }
+};
+
+/*
  * A failed read returns false and records why (Truncated when the bits ran
  * out, BadValue for an over-long Exp-Golomb prefix); later reads keep failing.
  */
-class BitReader
+class BitReader : public BitCodeReader<BitReader>
 {
 public:
 	explicit BitReader(std::span<const uint8_t> data) : data_(data) {}
@@ -32,43 +82,6 @@ public:
 		pos_ += n;
 		return true;
 	}
-	bool bit(bool &b)
-	{
-		uint32_t v;
-		if (!bits(1, v))
-			return false;
-		b = v != 0;
-		return true;
-	}
-
-	bool expGolomb(uint32_t &v)
-	{
-		/* Up to 31 zeros, a one, and the 31 bits after it. */
-		unsigned zeros = 0;
-		for (;;) {
-			uint32_t b;
-			if (!bits(1, b))
-				return false;
-			if (b)
-				break;
-			if (++zeros > 31)
-				return fail(DecodeError::BadValue);
-		}
-		uint32_t tail = 0;
-		if (!bits(zeros, tail))
-			return false;
-		v = static_cast<uint32_t>(((uint64_t{ 1 } << zeros) | tail) - 1);
-		return true;
-	}
-	bool signedExpGolomb(int32_t &v)
-	{
-		uint32_t u;
-		if (!expGolomb(u))
-			return false;
-		v = unzigzag(u);
-		return true;
-	}
-
 	bool rice(unsigned k, uint32_t &u)
 	{
 		if (failed_)
@@ -96,7 +109,7 @@ public:
 		return true;
 	}
 
-private:
+	/* Public for BitCodeReader: records the first error, returns false. */
 	bool fail(DecodeError e)
 	{
 		if (!failed_)
@@ -105,6 +118,7 @@ private:
 		return false;
 	}
 
+private:
 	/* The next n <= 32 bits; the caller has checked they exist. */
 	uint64_t peek(unsigned n) const
 	{

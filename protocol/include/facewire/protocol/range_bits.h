@@ -4,6 +4,7 @@
 
 #include <cstdint>
 
+#include "facewire/protocol/bit_reader.h"
 #include "facewire/protocol/bit_writer.h"
 #include "facewire/protocol/errors.h"
 #include "facewire/protocol/range_coder.h"
@@ -37,7 +38,7 @@ private:
  * end it reads zeros), so a read fails with Truncated once the decoder is
  * exhausted(); the caller's checkEnd() catches what is left.
  */
-class RangeBitReader
+class RangeBitReader : public BitCodeReader<RangeBitReader>
 {
 public:
 	explicit RangeBitReader(RangeDecoder &dec) : dec_(dec) {}
@@ -53,42 +54,6 @@ public:
 			return fail(DecodeError::Truncated);
 		return true;
 	}
-	bool bit(bool &b)
-	{
-		uint32_t v;
-		if (!bits(1, v))
-			return false;
-		b = v != 0;
-		return true;
-	}
-
-	bool expGolomb(uint32_t &v)
-	{
-		unsigned zeros = 0;
-		for (;;) {
-			bool b;
-			if (!bit(b))
-				return false;
-			if (b)
-				break;
-			if (++zeros > 31)
-				return fail(DecodeError::BadValue);
-		}
-		uint32_t tail = 0;
-		if (!bits(zeros, tail))
-			return false;
-		v = static_cast<uint32_t>(((uint64_t{ 1 } << zeros) | tail) - 1);
-		return true;
-	}
-	bool signedExpGolomb(int32_t &v)
-	{
-		uint32_t u;
-		if (!expGolomb(u))
-			return false;
-		v = unzigzag(u);
-		return true;
-	}
-
 	bool rice(unsigned k, uint32_t &u)
 	{
 		unsigned q = 0;
@@ -108,7 +73,7 @@ public:
 		return true;
 	}
 
-private:
+	/* Public for BitCodeReader: records the first error, returns false. */
 	bool fail(DecodeError e)
 	{
 		if (!failed_)
@@ -117,6 +82,7 @@ private:
 		return false;
 	}
 
+private:
 	RangeDecoder &dec_;
 	bool failed_ = false;
 	DecodeError error_ = DecodeError::Truncated;
