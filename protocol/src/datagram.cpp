@@ -535,6 +535,16 @@ MessageType messageType(const Message &message)
 	return static_cast<MessageType>(message.index() + 1);
 }
 
+bool shortFormAllowed(MessageType type)
+{
+	/*
+	 * SESSION names the whole session id (what a tag is resolved against);
+	 * BYE ends a session and a HEARTBEAT proves a path: neither may be had
+	 * for a 16-bit tag and sequence (docs/protocol.md 11.1).
+	 */
+	return type != MessageType::Session && type != MessageType::Bye && type != MessageType::Heartbeat;
+}
+
 uint32_t extend16(uint16_t low, uint32_t expected)
 {
 	/* The candidate within 2^15 of expected either way; distances are mod 2^32. */
@@ -567,8 +577,7 @@ Result<std::vector<uint8_t>, EncodeError> encodeDatagram(const DatagramHeader &h
 	if (isSession && !sessionV2Valid(std::get<SessionParams>(message), header.version))
 		return unexpected(EncodeError::BadValue);
 	const bool longForm = !v2 || (header.flags & kFlagLong) != 0;
-	/* A SESSION names the whole session id: it is what a short tag is resolved against. */
-	if (isSession && !longForm)
+	if (!longForm && !shortFormAllowed(messageType(message)))
 		return unexpected(EncodeError::BadValue);
 	if (v2 && message.index() == 2 && std::get<KeyframeMessage>(message).pointCount != kSchemeDlib68Iris2Points)
 		return unexpected(EncodeError::BadValue);
@@ -667,13 +676,11 @@ Result<Datagram, DecodeError> decodeDatagram(std::span<const uint8_t> bytes, con
 		d.header.sequence = sequence;
 	}
 
+	if (!longForm && !shortFormAllowed(static_cast<MessageType>(type)))
+		return unexpected(DecodeError::BadValue);
 	Result<Message, DecodeError> m = unexpected(DecodeError::UnknownType);
 	switch (static_cast<MessageType>(type)) {
-	case MessageType::Session:
-		if (!longForm)
-			return unexpected(DecodeError::BadValue);
-		m = decodeSession(body, limits, version);
-		break;
+	case MessageType::Session: m = decodeSession(body, limits, version); break;
 	case MessageType::BaseTexture: m = decodeFragment(body); break;
 	case MessageType::Keyframe: m = decodeKeyframe(body, limits, version); break;
 	case MessageType::Bye: m = decodeBye(body); break;

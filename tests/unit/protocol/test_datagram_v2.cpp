@@ -305,7 +305,7 @@ TEST(DatagramV2, RoundTripEveryMessageInEveryForm)
 			const DatagramHeader h = v2Header(f.flags, 0xa1b2c3d4, 0xfffe0007);
 			const bool isSession = std::holds_alternative<SessionParams>(s.message);
 			auto e = encodeDatagram(h, s.message);
-			if (isSession && !(f.flags & kFlagLong)) {
+			if (!shortFormAllowed(messageType(s.message)) && !(f.flags & kFlagLong)) {
 				ASSERT_FALSE(e.ok()) << s.name << " " << f.name;
 				EXPECT_EQ(e.error(), EncodeError::BadValue) << s.name << " " << f.name;
 				continue;
@@ -360,12 +360,12 @@ TEST(DatagramV2, Overhead)
 	EXPECT_EQ(datagramOverhead(v2Header(kFlagLong)), 11u);
 	EXPECT_EQ(datagramOverhead(v2Header(kFlagLong | kFlagCrc)), 15u);
 	/* And what the encoder writes: overhead + body, the body the same in every form. */
-	const Bye bye{ 100, ByeReason::Normal };
+	const Request request{ kRequestSession };
 	for (const Form &f : kForms) {
-		EXPECT_EQ(encoded(v2Header(f.flags), bye).size(), datagramOverhead(v2Header(f.flags)) + kByeBodySize)
+		EXPECT_EQ(encoded(v2Header(f.flags), request).size(), datagramOverhead(v2Header(f.flags)) + kRequestBodySize)
 			<< f.name;
 	}
-	EXPECT_EQ(encoded(DatagramHeader{ 0, kSession, kSequence }, bye).size(), kOverhead + kByeBodySize);
+	EXPECT_EQ(encoded(DatagramHeader{ 0, kSession, kSequence }, request).size(), kOverhead + kRequestBodySize);
 }
 
 TEST(DatagramV2, EveryTruncatedPrefixRejected)
@@ -442,16 +442,16 @@ TEST(DatagramV2, HeaderErrors)
 	d[2] = kFlagCrc;
 	EXPECT_EQ(decodeError(d), DecodeError::BadChecksum);
 	/* Clearing it on one with a trailer leaves 4 bytes after the message. */
-	const std::vector<uint8_t> bye = encoded(v2Header(kFlagCrc), Bye{ 1, ByeReason::Normal });
-	d = bye;
+	const std::vector<uint8_t> request = encoded(v2Header(kFlagCrc), Request{ kRequestSession });
+	d = request;
 	d[2] = 0;
 	EXPECT_EQ(decodeError(d), DecodeError::LengthMismatch);
 	/* The short header with a CRC is 11 bytes at least, without one 7. */
-	EXPECT_EQ(decodeError({ bye.begin(), bye.begin() + 10 }), DecodeError::Truncated);
-	const std::vector<uint8_t> shortBye = encoded(v2Header(0), Bye{ 1, ByeReason::Normal });
-	ASSERT_EQ(shortBye.size(), kShortHeaderSize + kByeBodySize);
-	EXPECT_EQ(decodeError({ shortBye.begin(), shortBye.begin() + 6 }), DecodeError::Truncated);
-	EXPECT_EQ(decodeError({ shortBye.begin(), shortBye.begin() + 7 }), DecodeError::Truncated);
+	EXPECT_EQ(decodeError({ request.begin(), request.begin() + 10 }), DecodeError::Truncated);
+	const std::vector<uint8_t> shortRequest = encoded(v2Header(0), Request{ kRequestSession });
+	ASSERT_EQ(shortRequest.size(), kShortHeaderSize + kRequestBodySize);
+	EXPECT_EQ(decodeError({ shortRequest.begin(), shortRequest.begin() + 6 }), DecodeError::Truncated);
+	EXPECT_EQ(decodeError({ shortRequest.begin(), shortRequest.begin() + 7 }), DecodeError::Truncated);
 
 	d = kGoldenShortKeyframe;
 	d.resize(kMaxDatagramSize + 1);
@@ -464,7 +464,7 @@ TEST(DatagramV2, TrailingBytesAreLengthMismatch)
 		if (std::holds_alternative<KeyframeMessage>(s.message))
 			continue;	/* KeyframeErrors: a range-coded body */
 		for (const Form &f : kForms) {
-			if (std::holds_alternative<SessionParams>(s.message) && !(f.flags & kFlagLong))
+			if (!shortFormAllowed(messageType(s.message)) && !(f.flags & kFlagLong))
 				continue;
 			const std::vector<uint8_t> e = encoded(v2Header(f.flags), s.message);
 			std::vector<uint8_t> d = (f.flags & kFlagCrc) ? withoutTrailer(e) : e;
@@ -489,6 +489,30 @@ TEST(DatagramV2, SessionMustBeLong)
 	EXPECT_EQ(decodeError(d), DecodeError::BadValue);
 	d[2] = kFlagCrc;
 	EXPECT_EQ(decodeError(sealed(d)), DecodeError::BadValue);
+}
+
+/*
+ * Found in review: a spoofed 12-byte short BYE with the live tag ended a
+ * session, for 16 bits of tag and 16 of sequence. BYE and HEARTBEAT (which
+ * proves a path) are long-only, like SESSION; REQUEST may be short (the
+ * late joiner's question).
+ */
+TEST(DatagramV2, ByeAndHeartbeatMustBeLong)
+{
+	const Heartbeat hb{ PeerRole::Sender, 0, 0, 7, 0, 1, 0, 0, 0 };
+	for (const Message &m : { Message{ Bye{ 1, ByeReason::Normal } }, Message{ hb } }) {
+		EXPECT_FALSE(shortFormAllowed(messageType(m)));
+		EXPECT_EQ(encodeDatagram(v2Header(0), m).error(), EncodeError::BadValue);
+		EXPECT_EQ(encodeDatagram(v2Header(kFlagCrc), m).error(), EncodeError::BadValue);
+		/* The long form, rewritten by hand into the short one. */
+		const std::vector<uint8_t> good = encoded(v2Header(kFlagLong), m);
+		std::vector<uint8_t> d = { kMagic, good[1], 0x00, 0x03, 0x04, 0x00, 0x05 };
+		d.insert(d.end(), good.begin() + kHeaderSize, good.end());
+		EXPECT_EQ(decodeError(d), DecodeError::BadValue);
+	}
+	EXPECT_TRUE(shortFormAllowed(MessageType::Request));
+	EXPECT_TRUE(shortFormAllowed(MessageType::Keyframe));
+	EXPECT_TRUE(shortFormAllowed(MessageType::BaseTexture));
 }
 
 TEST(DatagramV2, SessionFieldBounds)

@@ -1150,3 +1150,32 @@ TEST(SessionLinkV2, VersionOneStillWorksEndToEnd)
 	EXPECT_EQ(link.sender.stats().keyframeParts.header,
 		  kOverhead * link.sender.stats().sent.byType[static_cast<int>(MessageType::Keyframe)].datagrams);
 }
+
+/*
+ * Found in review: one datagram 1025-4096 sequence numbers ahead, from the
+ * sender's address, moved the window past the real stream, which then came
+ * in as tooOld for minutes. A jump is taken only within the window's reach.
+ */
+TEST(SessionLinkV2, ADatagramFarAheadDoesNotLeaveTheStreamBehind)
+{
+	for (const uint32_t jump : { 1025u, 2000u, 4000u, 0x7fffu }) {
+		SCOPED_TRACE(jump);
+		SenderConfig sc = senderConfig(0x2a2a0005);
+		sc.longHeaderStart = 0s;
+		Link link(sc, {}, {}, {}, 49);
+		ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 50), 0us).ok());
+		link.run(0us, 2s);
+		ASSERT_TRUE(link.receiver.active());
+		Heartbeat h;
+		h.role = PeerRole::Sender;
+		/* Both forms: a v1 one with the full id, and v2's short one cannot be a HEARTBEAT. */
+		const auto forged = encodeDatagram({ 0, sc.sessionId, link.newestSent + jump }, Message{ h });
+		ASSERT_TRUE(forged.ok());
+		link.take(link.receiver.onDatagram(kSender, *forged, 2s));
+		const std::size_t before = link.records.size();
+		link.run(2s, 4s);
+		EXPECT_GE(link.records.size(), before + 18);
+		EXPECT_EQ(link.receiver.stats().tooOld, 0u);
+		EXPECT_GE(link.receiver.stats().tooFar, 1u);
+	}
+}

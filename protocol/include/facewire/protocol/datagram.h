@@ -51,6 +51,9 @@ struct DecodeLimits {
  */
 uint32_t extend16(uint16_t low, uint32_t expected);
 
+/* v2: whether this type may use the short header (not SESSION, BYE or HEARTBEAT). */
+bool shortFormAllowed(MessageType type);
+
 /* Header plus trailer bytes of a datagram with this header. */
 std::size_t datagramOverhead(const DatagramHeader &header);
 

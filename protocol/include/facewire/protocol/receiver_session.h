@@ -30,7 +30,13 @@ struct ReceiverConfig {
 	SessionTime reorderHold = std::chrono::milliseconds(20);
 	std::size_t reorderCapacity = 64;
 	uint32_t sequenceSpan = 1024;
-	uint32_t maxSequenceJump = 4096;
+	/*
+	 * No further ahead than the window reaches: one datagram that jumped
+	 * further would leave the real stream behind the window (tooOld) until
+	 * it caught up, minutes of it. A longer outage re-anchors after
+	 * sessionTimeout of silence instead.
+	 */
+	uint32_t maxSequenceJump = 1024;
 	/* Silence after which another session's data, or a sequence jump, is taken. */
 	SessionTime sessionTimeout = std::chrono::seconds(3);
 	SessionTime heartbeatInterval = std::chrono::seconds(1);
