@@ -20,7 +20,7 @@ common::Result<WireResult, std::string> transmit(const WireSetup &setup, std::sp
 						 const std::vector<sender::Keyframe> &keyframes)
 {
 	WireResult out;
-	/* Wire v2 as the daemons send it once a session is established: SESSION long, the rest short, no CRC. */
+	/* Wire v2 as the daemons send it once a session is established: short where allowed, no CRC. */
 	protocol::DatagramHeader header;
 	header.session = 0x46570001; /* any value: the eval runs one session */
 	header.sequence = 1;
@@ -38,7 +38,7 @@ common::Result<WireResult, std::string> transmit(const WireSetup &setup, std::sp
 
 	std::vector<std::pair<protocol::MessageType, std::vector<uint8_t>>> wire;
 	auto send = [&](const protocol::Message &m) -> std::string {
-		header.flags = m.index() == 0 ? protocol::kFlagLong : 0;
+		header.flags = protocol::shortFormAllowed(protocol::messageType(m)) ? 0 : protocol::kFlagLong;
 		auto bytes = protocol::encodeDatagram(header, m);
 		if (!bytes)
 			return protocol::toString(bytes.error());
