@@ -566,8 +566,12 @@ std::size_t datagramOverhead(const DatagramHeader &header)
 }
 
 Result<std::vector<uint8_t>, EncodeError> encodeDatagram(const DatagramHeader &header,
-							  const Message &message)
+							  const Message &message,
+							  const ModelDirectory *models)
 {
+	(void)models;
+	if (std::holds_alternative<ShapeModelFragment>(message))
+		return unexpected(EncodeError::BadValue);
 	const bool v2 = header.version == kVersion2;
 	if (header.version != kVersion && !v2)
 		return unexpected(EncodeError::BadValue);
@@ -607,7 +611,8 @@ Result<std::vector<uint8_t>, EncodeError> encodeDatagram(const DatagramHeader &h
 	case 3: encodeBye(w, std::get<Bye>(message)); break;
 	case 4: encodeNack(w, std::get<Nack>(message)); break;
 	case 5: encodeHeartbeat(w, std::get<Heartbeat>(message)); break;
-	default: encodeRequest(w, std::get<Request>(message)); break;
+	case 6: encodeRequest(w, std::get<Request>(message)); break;
+	default: return unexpected(EncodeError::BadValue);
 	}
 
 	const bool crc = !v2 || (header.flags & kFlagCrc) != 0;
@@ -618,8 +623,10 @@ Result<std::vector<uint8_t>, EncodeError> encodeDatagram(const DatagramHeader &h
 	return out;
 }
 
-Result<Datagram, DecodeError> decodeDatagram(std::span<const uint8_t> bytes, const DecodeLimits &limits)
+Result<Datagram, DecodeError> decodeDatagram(std::span<const uint8_t> bytes, const DecodeLimits &limits,
+					     const ModelDirectory *models)
 {
+	(void)models;
 	if (bytes.size() > limits.maxDatagramSize)
 		return unexpected(DecodeError::TooLarge);
 
@@ -637,7 +644,7 @@ Result<Datagram, DecodeError> decodeDatagram(std::span<const uint8_t> bytes, con
 		return unexpected(DecodeError::BadVersion);
 	const bool v2 = version == kVersion2;
 	const uint8_t type = versionType & 0x0f;
-	if (type < static_cast<uint8_t>(MessageType::Session) || type > kMaxMessageType)
+	if (type < static_cast<uint8_t>(MessageType::Session) || type > kMaxMessageTypeV1)
 		return unexpected(DecodeError::UnknownType);
 	if (!r.u8(flags))
 		return unexpected(DecodeError::Truncated);

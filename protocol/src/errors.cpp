@@ -23,6 +23,7 @@ const char *toString(DecodeError error)
 	case DecodeError::BadTag: return "BadTag";
 	case DecodeError::Replayed: return "Replayed";
 	case DecodeError::NoSessionKey: return "NoSessionKey";
+	case DecodeError::UnknownModel: return "UnknownModel";
 	}
 	return "Unknown";
 }

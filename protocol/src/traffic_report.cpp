@@ -14,7 +14,7 @@ namespace facewire::protocol {
 const char *messageTypeName(uint8_t type)
 {
 	static const char *names[] = { "malformed", "session", "base_texture", "keyframe",
-				       "bye", "nack", "heartbeat", "request" };
+				       "bye", "nack", "heartbeat", "request", "shape_model" };
 	static_assert(std::size(names) == kMaxMessageType + 1);
 	return type < std::size(names) ? names[type] : "malformed";
 }

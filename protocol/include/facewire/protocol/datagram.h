@@ -8,6 +8,7 @@
 
 #include "facewire/protocol/errors.h"
 #include "facewire/protocol/messages.h"
+#include "facewire/protocol/model_directory.h"
 #include "facewire/protocol/result.h"
 #include "facewire/protocol/wire_format.h"
 
@@ -62,10 +63,12 @@ std::size_t datagramOverhead(const DatagramHeader &header);
  * decoder makes) and TooLarge when the datagram exceeds kMaxDatagramSize.
  */
 Result<std::vector<uint8_t>, EncodeError> encodeDatagram(const DatagramHeader &header,
-							  const Message &message);
+							  const Message &message,
+							  const ModelDirectory *models = nullptr);
 
 /* Never trusts a length, never throws; see docs/protocol.md for the check order. */
 Result<Datagram, DecodeError> decodeDatagram(std::span<const uint8_t> bytes,
-					     const DecodeLimits &limits = {});
+					     const DecodeLimits &limits = {},
+					     const ModelDirectory *models = nullptr);
 
 } /* namespace facewire::protocol */

@@ -25,6 +25,7 @@ enum class DecodeError : uint8_t {
 	BadTag,			/* AEAD tag does not verify: forged, corrupted or wrong key */
 	Replayed,		/* authentic, but its sequence was seen or is too old */
 	NoSessionKey,		/* sender datagram of a session whose SESSION (and key) is not known yet */
+	UnknownModel,		/* v2 MODEL record of a shape model the decoder does not hold */
 };
 
 /* Sender side: the caller handed in something the wire cannot carry. */

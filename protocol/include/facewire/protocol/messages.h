@@ -6,6 +6,7 @@
 #include <variant>
 #include <vector>
 
+#include "facewire/protocol/model_record_coding.h"
 #include "facewire/protocol/wire_format.h"
 
 namespace facewire::protocol {
@@ -68,19 +69,32 @@ struct KeyframeRecord {
 enum class KeyframeCoding : uint8_t {
 	Intra = 0,
 	Predictive = 1,
+	/* v2 MODEL records (docs/protocol.md 11.5): the codes of a shape model's pose and coefficients. */
+	ModelIntra = 2,		/* model.pose and model.coefficients are the codes themselves */
+	ModelPredictive = 3,	/* ... the differences to the reference record's codes */
 };
+
+constexpr bool isModelCoding(KeyframeCoding c)
+{
+	return c == KeyframeCoding::ModelIntra || c == KeyframeCoding::ModelPredictive;
+}
 
 /*
  * A keyframe as it travels. Intra: values are the absolute coordinates.
  * Predictive: coords = reference coords + (tx, ty) + values, so values are
- * the residuals once the mean translation is taken out.
+ * the residuals once the mean translation is taken out. Model*: what the
+ * points are is the shape model's business (the receiver synthesises them
+ * from model's codes and adds model.residual in coordinate steps); values,
+ * tx and ty stay empty and 0.
  */
 struct CodedKeyframe {
 	uint32_t frame = 0;
 	KeyframeCoding coding = KeyframeCoding::Intra;
-	uint32_t reference = 0;		/* Predictive only */
+	uint32_t reference = 0;		/* Predictive and ModelPredictive only */
 	int32_t tx = 0, ty = 0;		/* Predictive only */
-	std::vector<int32_t> values;
+	std::vector<int32_t> values;	/* Intra and Predictive only */
+	uint8_t modelTag = 0;		/* Model* only: the model's id mod kModelTags */
+	ModelRecordValues model;	/* Model* only */
 
 	bool operator==(const CodedKeyframe &) const = default;
 };
@@ -101,6 +115,16 @@ struct Bye {
 	bool operator==(const Bye &) const = default;
 };
 
+/* SHAPE_MODEL (v2): bytes [index * fragmentSize, +data.size()) of model `modelId`'s object (the SESSION's fragment size). */
+struct ShapeModelFragment {
+	uint8_t modelId = 0;	/* 1..255, the SESSION's modelId */
+	uint16_t index = 0;
+	uint16_t count = 0;
+	std::vector<uint8_t> data;
+
+	bool operator==(const ShapeModelFragment &) const = default;
+};
+
 /* Fragments [first, first + length) of the texture. */
 struct NackRange {
 	uint16_t first = 0;
@@ -114,8 +138,14 @@ struct NackRange {
  * increasing order with at least one index between them.
  */
 struct Nack {
-	uint16_t fragmentCount = 0;	/* the SESSION's, so a stale NACK is recognised */
+	uint16_t fragmentCount = 0;	/* the SESSION's (texture or model), so a stale NACK is recognised */
 	std::vector<NackRange> ranges;
+	/*
+	 * v2 only (v1: always kNackTexture): what the ranges index, kNack*.
+	 * For kNackSequence, fragmentCount holds the low 16 bits of the base
+	 * sequence and the ranges are offsets from it.
+	 */
+	uint8_t object = kNackTexture;
 
 	bool operator==(const Nack &) const = default;
 };
@@ -158,7 +188,8 @@ struct Request {
 };
 
 /* In type-code order: index + 1 is the MessageType. */
-using Message = std::variant<SessionParams, TextureFragment, KeyframeMessage, Bye, Nack, Heartbeat, Request>;
+using Message = std::variant<SessionParams, TextureFragment, KeyframeMessage, Bye, Nack, Heartbeat, Request,
+			     ShapeModelFragment>;
 
 MessageType messageType(const Message &message);
 

@@ -35,8 +35,12 @@ enum class MessageType : uint8_t {
 	Nack = 5,
 	Heartbeat = 6,
 	Request = 7,
+	/* Version 2 only: fragments of the session's shape model (docs/protocol.md 11.10). */
+	ShapeModel = 8,
 };
-inline constexpr uint8_t kMaxMessageType = 7;
+inline constexpr uint8_t kMaxMessageType = 8;
+/* The highest type a v1 header may carry; a v1 ShapeModel is UnknownType. */
+inline constexpr uint8_t kMaxMessageTypeV1 = 7;
 
 /* Flags byte. A v1 decoder rejects any set bit with BadFlags. */
 inline constexpr uint8_t kFlagEncrypted = 0x01;	/* reserved: future encrypted mode */
@@ -116,6 +120,22 @@ inline constexpr std::size_t kNackFixedSize = 3;
 inline constexpr std::size_t kNackRangeSize = 4;
 /* Bounds a NACK's size (143 bytes) and the repair work one datagram can ask for. */
 inline constexpr unsigned kMaxNackRanges = 32;
+/*
+ * v2 NACK: an object byte before v1's body says what the ranges index.
+ * Texture and model: fragments, the count field the object's fragment
+ * count. Sequence: sender datagrams, the count field the low 16 bits of a
+ * base sequence and the ranges offsets from it (so a range never wraps).
+ */
+inline constexpr uint8_t kNackTexture = 0;
+inline constexpr uint8_t kNackModel = 1;
+inline constexpr uint8_t kNackSequence = 2;
+inline constexpr uint8_t kMaxNackObject = 2;
+
+/* SHAPE_MODEL body (v2): model id (1), then BASE_TEXTURE's index (2), count (2), length (2), data. */
+inline constexpr std::size_t kModelFragmentHeaderSize = 1 + 6;
+/* MODEL records name their model by id mod 4 (2 bits): a receiver holds the current and the previous model. */
+inline constexpr unsigned kModelTagBits = 2;
+inline constexpr unsigned kModelTags = 1u << kModelTagBits;
 
 /* HEARTBEAT body: role, state, fragments held, last frame, echo, datagrams, lost, clock frame, clock time, challenge, response. */
 inline constexpr std::size_t kHeartbeatBodySize = 48;
@@ -128,7 +148,10 @@ enum class PeerRole : uint8_t {
 /* HEARTBEAT state bits (receiver role); the others are reserved and zero. */
 inline constexpr uint8_t kStateHasSession = 0x01;
 inline constexpr uint8_t kStateTextureComplete = 0x02;
+/* v2: holds the shape model the SESSION names (a v1 HEARTBEAT with it is BadValue). */
+inline constexpr uint8_t kStateHasModel = 0x04;
 inline constexpr uint8_t kStateKnown = kStateHasSession | kStateTextureComplete;
+inline constexpr uint8_t kStateKnownV2 = kStateKnown | kStateHasModel;
 
 /* REQUEST body: what (bit set below), reserved (0). */
 inline constexpr std::size_t kRequestBodySize = 2;
@@ -136,6 +159,9 @@ inline constexpr uint8_t kRequestSession = 0x01;
 inline constexpr uint8_t kRequestTexture = 0x02;
 inline constexpr uint8_t kRequestIntra = 0x04;
 inline constexpr uint8_t kRequestKnown = kRequestSession | kRequestTexture | kRequestIntra;
+/* v2: the whole shape model object (a v1 REQUEST with it is BadValue). */
+inline constexpr uint8_t kRequestModel = 0x08;
+inline constexpr uint8_t kRequestKnownV2 = kRequestKnown | kRequestModel;
 
 /* Field sizes as drawn in docs/protocol.md. */
 static_assert(kHeaderSize == 1 + 1 + 1 + 4 + 4);
