@@ -3,6 +3,11 @@
 #include "facewire/protocol/keyframe_coding.h"
 
 #include <algorithm>
+#include <climits>
+#include <cstdint>
+#include <span>
+
+#include "facewire/protocol/int_model.h"
 
 namespace facewire::protocol {
 
@@ -92,6 +97,101 @@ Result<KeyframeRecord, DecodeError> resolveKeyframe(const CodedKeyframe &coded, 
 			return unexpected(DecodeError::BadValue);
 		r.coords[i] = static_cast<int32_t>(v);
 	}
+	return r;
+}
+
+CodedKeyframe codeModel(const KeyframeRecord &record, const KeyframeRecord *ref)
+{
+	CodedKeyframe c;
+	c.frame = record.frame;
+	c.coding = KeyframeCoding::ModelIntra;
+	if (!record.model)
+		return c;
+	const KeyframeModelCodes &m = *record.model;
+	c.modelTag = m.tag;
+	c.model.residual = m.residual;
+	auto split = [&c](std::span<const int32_t> v) {
+		for (std::size_t i = 0; i < v.size(); i++) {
+			if (i < c.model.pose.size())
+				c.model.pose[i] = v[i];
+			else
+				c.model.coefficients.push_back(v[i]);
+		}
+	};
+	if (ref && ref->model && ref->model->tag == m.tag && ref->model->codes.size() == m.codes.size()) {
+		std::vector<int32_t> d(m.codes.size());
+		bool fits = true;
+		for (std::size_t i = 0; i < d.size(); i++) {
+			const int64_t v = int64_t{ m.codes[i] } - ref->model->codes[i];
+			fits = fits && v >= -int64_t{ kIntMaxMagnitude } && v <= int64_t{ kIntMaxMagnitude };
+			d[i] = fits ? static_cast<int32_t>(v) : 0;
+		}
+		if (fits) {
+			c.coding = KeyframeCoding::ModelPredictive;
+			c.reference = ref->frame;
+			split(d);
+			return c;
+		}
+	}
+	split(m.codes);
+	return c;
+}
+
+bool modelInRange(const CodedKeyframe &coded)
+{
+	auto ok = [](int32_t v) { return v >= -int32_t{ kIntMaxMagnitude } && v <= int32_t{ kIntMaxMagnitude }; };
+	return std::all_of(coded.model.pose.begin(), coded.model.pose.end(), ok) &&
+	       std::all_of(coded.model.coefficients.begin(), coded.model.coefficients.end(), ok) &&
+	       std::all_of(coded.model.residual.begin(), coded.model.residual.end(),
+			   [&ok](const ResidualPoint &p) { return ok(p.dx) && ok(p.dy); });
+}
+
+Result<KeyframeRecord, DecodeError> resolveModelKeyframe(const CodedKeyframe &coded, const KeyframeRecord *ref,
+							 const ModelSynthesis *synthesis, std::size_t pointCount)
+{
+	if (!isModelCoding(coded.coding))
+		return unexpected(DecodeError::BadValue);
+	KeyframeModelCodes m;
+	m.tag = coded.modelTag;
+	m.residual = coded.model.residual;
+	m.codes.assign(coded.model.pose.begin(), coded.model.pose.end());
+	m.codes.insert(m.codes.end(), coded.model.coefficients.begin(), coded.model.coefficients.end());
+	if (coded.coding == KeyframeCoding::ModelPredictive) {
+		if (!ref || ref->frame != coded.reference || !ref->model || ref->model->tag != m.tag)
+			return unexpected(DecodeError::MissingReference);
+		if (ref->model->codes.size() != m.codes.size())
+			return unexpected(DecodeError::BadValue);
+		for (std::size_t i = 0; i < m.codes.size(); i++) {
+			const int64_t v = int64_t{ ref->model->codes[i] } + m.codes[i];
+			if (v < INT32_MIN || v > INT32_MAX)
+				return unexpected(DecodeError::BadValue);
+			m.codes[i] = static_cast<int32_t>(v);
+		}
+	}
+	if (!synthesis)
+		return unexpected(DecodeError::UnknownModel);
+	Result<std::vector<int32_t>, DecodeError> coords = synthesis->synthesise(m.tag, m.codes);
+	if (!coords)
+		return unexpected(coords.error());
+	if (coords->size() != 2 * pointCount)
+		return unexpected(DecodeError::BadValue);
+	KeyframeRecord r;
+	r.frame = coded.frame;
+	r.coords = std::move(*coords);
+	for (const ResidualPoint &p : m.residual) {
+		if (p.index >= pointCount)
+			return unexpected(DecodeError::BadValue);
+		const int64_t x = int64_t{ r.coords[2 * p.index] } + p.dx;
+		const int64_t y = int64_t{ r.coords[2 * p.index + 1] } + p.dy;
+		if (x < kCoordMin || x > kCoordMax || y < kCoordMin || y > kCoordMax)
+			return unexpected(DecodeError::BadValue);
+		r.coords[2 * p.index] = static_cast<int32_t>(x);
+		r.coords[2 * p.index + 1] = static_cast<int32_t>(y);
+	}
+	for (int32_t v : r.coords)
+		if (v < kCoordMin || v > kCoordMax)
+			return unexpected(DecodeError::BadValue);
+	r.model = std::move(m);
 	return r;
 }
 

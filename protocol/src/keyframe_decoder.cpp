@@ -44,7 +44,8 @@ void KeyframeDecoder::insert(KeyframeRecord record)
 		held_.pop_front();
 }
 
-Result<std::vector<KeyframeRecord>, DecodeError> KeyframeDecoder::decode(const KeyframeMessage &message)
+Result<std::vector<KeyframeRecord>, DecodeError> KeyframeDecoder::decode(const KeyframeMessage &message,
+									 const ModelSynthesis *synthesis)
 {
 	if (message.pointCount != pointCount_)
 		return unexpected(DecodeError::BadValue);
@@ -56,8 +57,12 @@ Result<std::vector<KeyframeRecord>, DecodeError> KeyframeDecoder::decode(const K
 			stats_.duplicates++;
 			continue;
 		}
-		const KeyframeRecord *ref = it->coding == KeyframeCoding::Predictive ? find(it->reference) : nullptr;
-		Result<KeyframeRecord, DecodeError> r = resolveKeyframe(*it, ref);
+		const bool model = isModelCoding(it->coding);
+		const bool predictive = it->coding == KeyframeCoding::Predictive ||
+					it->coding == KeyframeCoding::ModelPredictive;
+		const KeyframeRecord *ref = predictive ? find(it->reference) : nullptr;
+		Result<KeyframeRecord, DecodeError> r = model ? resolveModelKeyframe(*it, ref, synthesis, pointCount_)
+							      : resolveKeyframe(*it, ref);
 		if (!r) {
 			if (r.error() != DecodeError::MissingReference)
 				return unexpected(r.error());

@@ -26,6 +26,19 @@ void KeyframeEncoder::reset()
 	forceIntra_ = false;
 }
 
+bool KeyframeEncoder::modelCodesValid(const KeyframeModelCodes &m) const
+{
+	if (m.tag >= kModelTags || m.codes.size() < 4 || m.codes.size() > 4 + kMaxRecordModes)
+		return false;
+	int previous = -1;
+	for (const ResidualPoint &p : m.residual) {
+		if (p.index >= config_.pointCount || static_cast<int>(p.index) <= previous)
+			return false;
+		previous = p.index;
+	}
+	return true;
+}
+
 Result<KeyframeMessage, EncodeError> KeyframeEncoder::encode(const KeyframeRecord &record)
 {
 	if (config_.pointCount == 0 || config_.redundancy == 0 || config_.redundancy > kMaxRecords)
@@ -38,16 +51,29 @@ Result<KeyframeMessage, EncodeError> KeyframeEncoder::encode(const KeyframeRecor
 	if (last_ && record.frame <= last_->frame)
 		return unexpected(EncodeError::BadOrder);
 
+	if (record.model && !modelCodesValid(*record.model))
+		return unexpected(EncodeError::BadValue);
+
 	const bool periodic = config_.intraPeriod != 0 && count_ % config_.intraPeriod == 0;
 	const bool intra = !last_ || forceIntra_ || periodic;
-	CodedKeyframe coded = intra ? codeIntra(record) : codePredictive(record, *last_);
-	if (!intra && !predictiveInRange(coded))
-		coded = codeIntra(record);
+	KeyframeRecord kept = record;
+	CodedKeyframe coded;
+	if (record.model) {
+		coded = codeModel(record, intra ? nullptr : &*last_);
+		if (!modelInRange(coded))
+			kept.model.reset();
+	}
+	if (!kept.model) {
+		coded = intra ? codeIntra(record) : codePredictive(record, *last_);
+		if (!intra && !predictiveInRange(coded))
+			coded = codeIntra(record);
+	}
 
 	sent_.push_front(std::move(coded));
 	while (sent_.size() > config_.redundancy)
 		sent_.pop_back();
-	last_ = record;
+	/* What the receiver will hold: a POINTS record in place of a model one has no codes to predict from. */
+	last_ = std::move(kept);
 	count_++;
 	forceIntra_ = false;
 

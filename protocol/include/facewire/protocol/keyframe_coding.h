@@ -4,6 +4,7 @@
 
 #include "facewire/protocol/errors.h"
 #include "facewire/protocol/messages.h"
+#include "facewire/protocol/model_synthesis.h"
 #include "facewire/protocol/result.h"
 
 namespace facewire::protocol {
@@ -24,10 +25,32 @@ CodedKeyframe codePredictive(const KeyframeRecord &record, const KeyframeRecord 
 bool predictiveInRange(const CodedKeyframe &coded);
 
 /*
+ * A record with model codes as a MODEL record: ModelPredictive against ref
+ * when ref has codes of the same model (same tag and count) and every
+ * difference fits the integer code, else ModelIntra. The record's
+ * coordinates do not travel.
+ */
+CodedKeyframe codeModel(const KeyframeRecord &record, const KeyframeRecord *ref);
+
+/* Whether a MODEL record's values fit the integer code (|v| <= kIntMaxMagnitude). */
+bool modelInRange(const CodedKeyframe &coded);
+
+/*
  * The absolute record of a coded one. ref is the record the predictive form
  * names (nullptr: MissingReference); BadValue when the point count differs or
  * a coordinate leaves [kCoordMin, kCoordMax].
  */
 Result<KeyframeRecord, DecodeError> resolveKeyframe(const CodedKeyframe &coded, const KeyframeRecord *ref);
+
+/*
+ * The same for a MODEL record: the codes (the reference's plus the
+ * differences, for ModelPredictive), synthesised, plus the residual.
+ * MissingReference as above, and when ref has no codes of this record's
+ * model (a sender predicts only from those); UnknownModel without
+ * synthesis or a model for the tag; BadValue for a code sum past 32 bits,
+ * a wrong coordinate count or a coordinate out of range.
+ */
+Result<KeyframeRecord, DecodeError> resolveModelKeyframe(const CodedKeyframe &coded, const KeyframeRecord *ref,
+							 const ModelSynthesis *synthesis, std::size_t pointCount);
 
 } /* namespace facewire::protocol */

@@ -8,6 +8,7 @@
 
 #include "facewire/protocol/errors.h"
 #include "facewire/protocol/messages.h"
+#include "facewire/protocol/model_synthesis.h"
 #include "facewire/protocol/result.h"
 
 namespace facewire::protocol {
@@ -30,8 +31,11 @@ public:
 	 * Returns the records not seen before, oldest first. Fails with
 	 * MissingReference when nothing new resolved because a reference was
 	 * unknown, BadValue when the point count is not this decoder's.
+	 * MODEL records resolve through synthesis (UnknownModel without it, or
+	 * for a model it lacks); the records returned carry their codes.
 	 */
-	Result<std::vector<KeyframeRecord>, DecodeError> decode(const KeyframeMessage &message);
+	Result<std::vector<KeyframeRecord>, DecodeError> decode(const KeyframeMessage &message,
+								const ModelSynthesis *synthesis = nullptr);
 
 	/* The held record of this frame, or nullptr. Valid until the next decode(). */
 	const KeyframeRecord *find(uint32_t frame) const;

@@ -33,7 +33,12 @@ public:
 	/*
 	 * The message to send for a new keyframe. BadOrder if its frame is not
 	 * after the previous one, BadValue for a wrong coordinate count, a
-	 * coordinate outside [kCoordMin, kCoordMax] or a bad config.
+	 * coordinate outside [kCoordMin, kCoordMax] or a bad config. A record
+	 * with model codes goes as a MODEL record (predicted from the previous
+	 * one's codes when it has those of the same model), or as POINTS when
+	 * its values do not fit the code; BadValue for a tag past kModelTags,
+	 * fewer than 4 or more than 4 + kMaxRecordModes codes, or residual
+	 * indices not increasing below the point count.
 	 */
 	Result<KeyframeMessage, EncodeError> encode(const KeyframeRecord &record);
 
@@ -52,6 +57,8 @@ public:
 	const KeyframeEncoderConfig &config() const { return config_; }
 
 private:
+	bool modelCodesValid(const KeyframeModelCodes &m) const;
+
 	KeyframeEncoderConfig config_;
 	std::optional<KeyframeRecord> last_;
 	std::deque<CodedKeyframe> sent_;	/* newest first, at most redundancy */

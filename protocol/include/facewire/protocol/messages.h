@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <variant>
 #include <vector>
 
@@ -58,10 +59,29 @@ struct TextureFragment {
 	bool operator==(const TextureFragment &) const = default;
 };
 
-/* A decoded keyframe: absolute quantised coordinates x0, y0, x1, y1, ... */
+/*
+ * A shape-model keyframe's codes (v2 MODEL records): the pose a, b, tx, ty
+ * and one coefficient per mode, of the model with this tag, and the points
+ * the model misses by more than the session's bound, in coordinate steps.
+ */
+struct KeyframeModelCodes {
+	uint8_t tag = 0;
+	std::vector<int32_t> codes;
+	std::vector<ResidualPoint> residual;
+
+	bool operator==(const KeyframeModelCodes &) const = default;
+};
+
+/*
+ * A decoded keyframe: absolute quantised coordinates x0, y0, x1, y1, ...
+ * With model set it travels as a MODEL record, and coords must be what the
+ * model synthesises from the codes plus the residual (the receiver computes
+ * them from the codes; the sender's model coder fills both in).
+ */
 struct KeyframeRecord {
 	uint32_t frame = 0;
 	std::vector<int32_t> coords;
+	std::optional<KeyframeModelCodes> model{};
 
 	bool operator==(const KeyframeRecord &) const = default;
 };
@@ -94,7 +114,7 @@ struct CodedKeyframe {
 	int32_t tx = 0, ty = 0;		/* Predictive only */
 	std::vector<int32_t> values;	/* Intra and Predictive only */
 	uint8_t modelTag = 0;		/* Model* only: the model's id mod kModelTags */
-	ModelRecordValues model;	/* Model* only */
+	ModelRecordValues model{};	/* Model* only */
 
 	bool operator==(const CodedKeyframe &) const = default;
 };

@@ -1,0 +1,34 @@
+/* SPDX-License-Identifier: MIT */
+/* The shape model behind an interface: what a MODEL record's codes stand for, in coordinates. */
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "facewire/protocol/errors.h"
+#include "facewire/protocol/result.h"
+
+namespace facewire::protocol {
+
+/*
+ * protocol/ carries a MODEL record's numbers; turning them into points is
+ * the shape model's work (common/shape_model.h), which the receiver (and the
+ * sender, for its own prediction) plug in here. It must be bit-exact on
+ * both ends: the next record is predicted from what this returns.
+ */
+class ModelSynthesis
+{
+public:
+	virtual ~ModelSynthesis() = default;
+
+	/*
+	 * codes: a, b, tx, ty, then one per mode of the model with this tag.
+	 * Returns 2 * point count coordinates in the session's steps.
+	 * UnknownModel when no model has the tag, BadValue when the code count
+	 * is not the model's or the shape leaves the coordinate range.
+	 */
+	virtual Result<std::vector<int32_t>, DecodeError> synthesise(uint8_t tag, std::span<const int32_t> codes) const = 0;
+};
+
+} /* namespace facewire::protocol */
