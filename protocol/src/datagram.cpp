@@ -1,8 +1,9 @@
 /* SPDX-License-Identifier: MIT */
-/* Header, the seven messages and the trailer, in docs/protocol.md order. */
+/* Header, the eight messages and the trailer, in docs/protocol.md order. */
 #include "facewire/protocol/datagram.h"
 
 #include <algorithm>
+#include <array>
 #include <cstdlib>
 #include <optional>
 
@@ -148,6 +149,46 @@ Result<Message, DecodeError> decodeFragment(ByteReader &r)
 	return Message{ std::move(f) };
 }
 
+/* ---- SHAPE_MODEL (v2) ------------------------------------------------- */
+
+/*
+ * BASE_TEXTURE's fields after a model id, one byte shorter in data so a
+ * full fragment still fits 1200 bytes. The count is bounded by the largest
+ * object (a fragment holds at least a byte); the session checks it against
+ * its SESSION's modelFragments.
+ */
+bool modelFragmentValid(const ShapeModelFragment &f)
+{
+	return f.modelId != 0 && f.count > 0 && f.count <= kMaxModelSize && f.index < f.count && !f.data.empty() &&
+	       f.data.size() <= kMaxModelFragmentPayload;
+}
+
+void encodeModelFragment(ByteWriter &w, const ShapeModelFragment &f)
+{
+	w.u8(f.modelId);
+	w.u16(f.index);
+	w.u16(f.count);
+	w.u16(static_cast<uint16_t>(f.data.size()));
+	w.bytes(f.data);
+}
+
+Result<Message, DecodeError> decodeModelFragment(ByteReader &r)
+{
+	ShapeModelFragment f;
+	uint16_t length;
+	if (!r.u8(f.modelId) || !r.u16(f.index) || !r.u16(f.count) || !r.u16(length))
+		return unexpected(DecodeError::Truncated);
+	if (length > kMaxModelFragmentPayload)
+		return unexpected(DecodeError::TooLarge);
+	std::span<const uint8_t> data;
+	if (!r.bytes(length, data))
+		return unexpected(DecodeError::Truncated);
+	f.data.assign(data.begin(), data.end());
+	if (!modelFragmentValid(f))
+		return unexpected(DecodeError::BadValue);
+	return Message{ std::move(f) };
+}
+
 /* ---- KEYFRAME --------------------------------------------------------- */
 
 /* The Rice parameter with the fewest bits for these values; ties go to the smaller k. */
@@ -167,16 +208,42 @@ unsigned chooseRiceParam(const std::vector<uint32_t> &u)
 	return best;
 }
 
-bool keyframeValid(const KeyframeMessage &m)
+/*
+ * A MODEL record's fields that the record coder does not check itself: the
+ * tag names a model we hold, nothing of a POINTS record is set, and the
+ * residual's points exist (the coder checks their order and the value ranges).
+ */
+bool modelRecordValid(const CodedKeyframe &c, std::size_t pointCount, const ModelDirectory *models)
+{
+	if (c.modelTag >= kModelTags || !models || !models->find(c.modelTag))
+		return false;
+	if (!c.values.empty() || c.tx != 0 || c.ty != 0)
+		return false;
+	if (c.coding == KeyframeCoding::ModelPredictive ? c.reference >= c.frame : c.reference != 0)
+		return false;
+	if (c.model.coefficients.size() != models->find(c.modelTag)->coefficients.size() ||
+	    c.model.residual.size() > pointCount)
+		return false;
+	return std::all_of(c.model.residual.begin(), c.model.residual.end(),
+			   [&](const ResidualPoint &p) { return p.index < pointCount; });
+}
+
+bool keyframeValid(const KeyframeMessage &m, uint8_t version, const ModelDirectory *models)
 {
 	const std::size_t n = 2 * static_cast<std::size_t>(m.pointCount);
 	if (m.pointCount == 0 || m.records.empty() || m.records.size() > kMaxRecords)
 		return false;
 	for (std::size_t j = 0; j < m.records.size(); j++) {
 		const CodedKeyframe &c = m.records[j];
-		if (c.values.size() != n)
-			return false;
 		if (j > 0 && c.frame >= m.records[j - 1].frame)
+			return false;
+		if (isModelCoding(c.coding)) {
+			if (version != kVersion2 || !modelRecordValid(c, m.pointCount, models))
+				return false;
+			continue;
+		}
+		/* A POINTS record carries nothing of a MODEL one, so that decoding gives back what was encoded. */
+		if (c.values.size() != n || c.modelTag != 0 || c.model != ModelRecordValues{})
 			return false;
 		if (c.coding == KeyframeCoding::Intra) {
 			if (!std::all_of(c.values.begin(), c.values.end(), [](int32_t v) { return inCoordRange(v); }))
@@ -197,13 +264,51 @@ bool keyframeValid(const KeyframeMessage &m)
 }
 
 /*
+ * One datagram's MODEL record contexts, by tag: each started from its
+ * model's priors at the first record of that tag in the datagram and
+ * adapting over the later ones, so every datagram decodes alone.
+ */
+class ModelContexts
+{
+public:
+	explicit ModelContexts(const ModelDirectory *models) : models_(models) {}
+
+	/* nullptr when the directory holds no model at this tag. */
+	ModelRecordContexts *find(uint8_t tag)
+	{
+		if (!models_ || tag >= kModelTags)
+			return nullptr;
+		const ModelRecordPriors *priors = models_->find(tag);
+		if (!priors)
+			return nullptr;
+		if (!contexts_[tag])
+			contexts_[tag].emplace(*priors);
+		return &*contexts_[tag];
+	}
+
+private:
+	const ModelDirectory *models_;
+	std::array<std::optional<ModelRecordContexts>, kModelTags> contexts_;
+};
+
+/* What encodeRecords needs for MODEL records (v2 only): the stream's coder and the contexts. */
+struct ModelRecordSink {
+	RangeEncoder &enc;
+	ModelContexts contexts;
+};
+
+/*
  * The records, in v1's codes, over a BitWriter (v1) or the range coder's
  * direct bits (v2). v2 puts a kind bit before each record: 0 = POINTS (the
- * v1 record), 1 = MODEL (reserved until the shape model is specified).
+ * v1 record), 1 = MODEL: the tag and the predicted bit as direct bits, a
+ * predicted record's reference as a PREDICTIVE one's, then the record coder's
+ * adaptive bits in the same stream. False if a MODEL record does not code
+ * (a value out of the integer code's range).
  */
 template<typename Writer>
-void encodeRecords(Writer &bw, const KeyframeMessage &m, bool v2)
+bool encodeRecords(Writer &bw, const KeyframeMessage &m, ModelRecordSink *models)
 {
+	const bool v2 = models != nullptr;
 	bw.bits(static_cast<uint32_t>(m.records.size() - 1), kRecordCountBits);
 	std::vector<uint32_t> u;
 	u.reserve(2 * m.pointCount);
@@ -211,6 +316,18 @@ void encodeRecords(Writer &bw, const KeyframeMessage &m, bool v2)
 		const CodedKeyframe &c = m.records[j];
 		if (j > 0)
 			bw.expGolomb(m.records[j - 1].frame - c.frame - 1);
+		if (v2 && isModelCoding(c.coding)) {
+			bw.bit(true);
+			bw.bits(c.modelTag, kModelTagBits);
+			const bool predicted = c.coding == KeyframeCoding::ModelPredictive;
+			bw.bit(predicted);
+			if (predicted)
+				bw.expGolomb(c.frame - c.reference - 1);
+			ModelRecordContexts *contexts = models->contexts.find(c.modelTag);
+			if (!contexts || !encodeModelRecord(models->enc, *contexts, c.model))
+				return false;
+			continue;
+		}
 		if (v2)
 			bw.bit(false);
 		bw.bit(c.coding == KeyframeCoding::Predictive);
@@ -237,25 +354,30 @@ void encodeRecords(Writer &bw, const KeyframeMessage &m, bool v2)
 				bw.rice(v, k);
 		}
 	}
+	return true;
 }
 
-void encodeKeyframe(std::vector<uint8_t> &out, const KeyframeMessage &m, uint8_t version)
+bool encodeKeyframe(std::vector<uint8_t> &out, const KeyframeMessage &m, uint8_t version,
+		    const ModelDirectory *models)
 {
 	ByteWriter w(out);
 	if (version == kVersion2) {
 		w.u32(m.records.front().frame);
 		RangeEncoder enc;
 		RangeBitWriter bw(enc);
-		encodeRecords(bw, m, true);
+		ModelRecordSink sink{ enc, ModelContexts(models) };
+		if (!encodeRecords(bw, m, &sink))
+			return false;
 		const std::vector<uint8_t> coded = enc.finish();
 		out.insert(out.end(), coded.begin(), coded.end());
-		return;
+		return true;
 	}
 	w.u8(m.pointCount);
 	w.u32(m.records.front().frame);
 	BitWriter bw(out);
-	encodeRecords(bw, m, false);
+	const bool ok = encodeRecords(bw, m, nullptr);
 	bw.finish();
+	return ok;
 }
 
 int32_t signExtendAnchor(uint32_t v)
@@ -264,10 +386,60 @@ int32_t signExtendAnchor(uint32_t v)
 	return static_cast<int32_t>((v ^ sign) - sign);
 }
 
+/* What decodeRecords needs for MODEL records (v2 only). */
+struct ModelRecordSource {
+	RangeDecoder &dec;
+	ModelContexts contexts;
+};
+
+/* Reads `ue(refGap)` and sets the reference refGap + 1 frames before frame; BadValue below frame 0. */
+template<typename Reader>
+std::optional<DecodeError> decodeReference(Reader &br, uint32_t frame, uint32_t &reference)
+{
+	uint32_t refGap;
+	if (!br.expGolomb(refGap))
+		return br.error();
+	if (uint64_t{ refGap } + 1 > frame)
+		return DecodeError::BadValue;
+	reference = frame - refGap - 1;
+	return std::nullopt;
+}
+
+/*
+ * A MODEL record after its kind bit. Its length depends on its model's mode
+ * count, so a tag the directory does not hold ends the datagram
+ * (UnknownModel): nothing after it can be found.
+ */
+template<typename Reader>
+std::optional<DecodeError> decodeModelRecordFields(Reader &br, ModelRecordSource &models, CodedKeyframe &c,
+						   std::size_t pointCount)
+{
+	uint32_t tag;
+	if (!br.bits(kModelTagBits, tag))
+		return br.error();
+	c.modelTag = static_cast<uint8_t>(tag);
+	ModelRecordContexts *contexts = models.contexts.find(c.modelTag);
+	if (!contexts)
+		return DecodeError::UnknownModel;
+	bool predicted;
+	if (!br.bit(predicted))
+		return br.error();
+	c.coding = predicted ? KeyframeCoding::ModelPredictive : KeyframeCoding::ModelIntra;
+	if (predicted)
+		if (auto e = decodeReference(br, c.frame, c.reference))
+			return e;
+	auto values = decodeModelRecord(models.dec, *contexts, pointCount);
+	if (!values)
+		return values.error();
+	c.model = std::move(*values);
+	return std::nullopt;
+}
+
 template<typename Reader>
 std::optional<DecodeError> decodeRecords(Reader &br, KeyframeMessage &m, uint32_t newest,
-					 const DecodeLimits &limits, bool v2)
+					 const DecodeLimits &limits, ModelRecordSource *models)
 {
+	const bool v2 = models != nullptr;
 	uint32_t count;
 	if (!br.bits(kRecordCountBits, count))
 		return br.error();
@@ -291,20 +463,19 @@ std::optional<DecodeError> decodeRecords(Reader &br, KeyframeMessage &m, uint32_
 		bool modelRecord = false, predictive;
 		if (v2 && !br.bit(modelRecord))
 			return br.error();
-		if (modelRecord)
-			return DecodeError::BadValue;
+		if (modelRecord) {
+			if (auto e = decodeModelRecordFields(br, *models, c, m.pointCount))
+				return e;
+			continue;
+		}
 		if (!br.bit(predictive))
 			return br.error();
 		c.values.resize(n);
 		uint32_t k;
 		if (predictive) {
 			c.coding = KeyframeCoding::Predictive;
-			uint32_t refGap;
-			if (!br.expGolomb(refGap))
-				return br.error();
-			if (uint64_t{ refGap } + 1 > frame)
-				return DecodeError::BadValue;
-			c.reference = frame - refGap - 1;
+			if (auto e = decodeReference(br, frame, c.reference))
+				return e;
 			if (!br.bits(kRiceParamBits, k) || !br.signedExpGolomb(c.tx) || !br.signedExpGolomb(c.ty))
 				return br.error();
 			if (std::abs(int64_t{ c.tx }) > kMaxTranslation || std::abs(int64_t{ c.ty }) > kMaxTranslation)
@@ -337,7 +508,8 @@ std::optional<DecodeError> decodeRecords(Reader &br, KeyframeMessage &m, uint32_
 	return std::nullopt;
 }
 
-Result<Message, DecodeError> decodeKeyframe(ByteReader &r, const DecodeLimits &limits, uint8_t version)
+Result<Message, DecodeError> decodeKeyframe(ByteReader &r, const DecodeLimits &limits, uint8_t version,
+					    const ModelDirectory *models)
 {
 	KeyframeMessage m;
 	uint32_t newest;
@@ -350,7 +522,8 @@ Result<Message, DecodeError> decodeKeyframe(ByteReader &r, const DecodeLimits &l
 			return unexpected(DecodeError::TooLarge);
 		RangeDecoder dec(r.rest());
 		RangeBitReader br(dec);
-		if (auto e = decodeRecords(br, m, newest, limits, true))
+		ModelRecordSource source{ dec, ModelContexts(models) };
+		if (auto e = decodeRecords(br, m, newest, limits, &source))
 			return unexpected(*e);
 		/* The body must be exactly the encoder's bytes for these records. */
 		if (auto e = dec.checkEnd())
@@ -367,7 +540,7 @@ Result<Message, DecodeError> decodeKeyframe(ByteReader &r, const DecodeLimits &l
 		return unexpected(DecodeError::TooLarge);
 
 	BitReader br(r.rest());
-	if (auto e = decodeRecords(br, m, newest, limits, false))
+	if (auto e = decodeRecords(br, m, newest, limits, nullptr))
 		return unexpected(*e);
 
 	/* Only the zero padding of the last byte may follow. */
@@ -406,22 +579,33 @@ Result<Message, DecodeError> decodeBye(ByteReader &r)
 
 /* ---- NACK ------------------------------------------------------------- */
 
-bool nackValid(const Nack &n)
+/*
+ * v1 knows texture NACKs only (and carries no object byte). Fragment ranges
+ * stay within the object's count; sequence ranges are offsets from a base
+ * whose low bits any value may be, so they only stay within 2^16.
+ */
+bool nackValid(const Nack &n, uint8_t version)
 {
-	if (n.fragmentCount == 0 || n.ranges.empty() || n.ranges.size() > kMaxNackRanges)
+	if (n.object > (version == kVersion2 ? kMaxNackObject : kNackTexture))
 		return false;
+	const bool sequence = n.object == kNackSequence;
+	if ((!sequence && n.fragmentCount == 0) || n.ranges.empty() || n.ranges.size() > kMaxNackRanges)
+		return false;
+	const uint32_t end = sequence ? 0x10000 : n.fragmentCount;
 	/* At least one index between ranges: adjacent ones must be merged. */
 	uint32_t next = 0;
 	for (const NackRange &r : n.ranges) {
-		if (r.length == 0 || r.first < next || uint32_t{ r.first } + r.length > n.fragmentCount)
+		if (r.length == 0 || r.first < next || uint32_t{ r.first } + r.length > end)
 			return false;
 		next = uint32_t{ r.first } + r.length + 1;
 	}
 	return true;
 }
 
-void encodeNack(ByteWriter &w, const Nack &n)
+void encodeNack(ByteWriter &w, const Nack &n, uint8_t version)
 {
+	if (version == kVersion2)
+		w.u8(n.object);
 	w.u16(n.fragmentCount);
 	w.u8(static_cast<uint8_t>(n.ranges.size()));
 	for (const NackRange &r : n.ranges) {
@@ -430,10 +614,16 @@ void encodeNack(ByteWriter &w, const Nack &n)
 	}
 }
 
-Result<Message, DecodeError> decodeNack(ByteReader &r)
+Result<Message, DecodeError> decodeNack(ByteReader &r, uint8_t version)
 {
 	Nack n;
 	uint8_t count;
+	if (version == kVersion2) {
+		if (!r.u8(n.object))
+			return unexpected(DecodeError::Truncated);
+		if (n.object > kMaxNackObject)
+			return unexpected(DecodeError::BadValue);
+	}
 	if (!r.u16(n.fragmentCount) || !r.u8(count))
 		return unexpected(DecodeError::Truncated);
 	if (count == 0)
@@ -445,19 +635,21 @@ Result<Message, DecodeError> decodeNack(ByteReader &r)
 	n.ranges.resize(count);
 	for (NackRange &range : n.ranges)
 		(void)(r.u16(range.first) && r.u16(range.length));
-	if (!nackValid(n))
+	if (!nackValid(n, version))
 		return unexpected(DecodeError::BadValue);
 	return Message{ std::move(n) };
 }
 
 /* ---- HEARTBEAT -------------------------------------------------------- */
 
-bool heartbeatValid(const Heartbeat &h)
+/* kStateHasModel is v2's: a v1 receiver cannot hold a shape model. */
+bool heartbeatValid(const Heartbeat &h, uint8_t version)
 {
+	const uint8_t known = version == kVersion2 ? kStateKnownV2 : kStateKnown;
 	if (h.role == PeerRole::Sender)
 		return h.state == 0 && h.fragmentsHeld == 0 && h.echoSequence == 0 && h.lost == 0 &&
 		       (h.clockTime != 0 || h.clockFrame == 0);
-	return h.role == PeerRole::Receiver && (h.state & ~kStateKnown) == 0 && h.clockFrame == 0 && h.clockTime == 0;
+	return h.role == PeerRole::Receiver && (h.state & ~known) == 0 && h.clockFrame == 0 && h.clockTime == 0;
 }
 
 void encodeHeartbeat(ByteWriter &w, const Heartbeat &h)
@@ -475,7 +667,7 @@ void encodeHeartbeat(ByteWriter &w, const Heartbeat &h)
 	w.u64(h.response);
 }
 
-Result<Message, DecodeError> decodeHeartbeat(ByteReader &r)
+Result<Message, DecodeError> decodeHeartbeat(ByteReader &r, uint8_t version)
 {
 	Heartbeat h;
 	uint8_t role;
@@ -484,16 +676,17 @@ Result<Message, DecodeError> decodeHeartbeat(ByteReader &r)
 	    !r.u64(h.clockTime) || !r.u64(h.challenge) || !r.u64(h.response))
 		return unexpected(DecodeError::Truncated);
 	h.role = static_cast<PeerRole>(role);
-	if (!heartbeatValid(h))
+	if (!heartbeatValid(h, version))
 		return unexpected(DecodeError::BadValue);
 	return Message{ h };
 }
 
 /* ---- REQUEST ---------------------------------------------------------- */
 
-bool requestValid(const Request &q)
+/* kRequestModel is v2's, as the model is. */
+bool requestValid(const Request &q, uint8_t version)
 {
-	return q.what != 0 && (q.what & ~kRequestKnown) == 0;
+	return q.what != 0 && (q.what & ~(version == kVersion2 ? kRequestKnownV2 : kRequestKnown)) == 0;
 }
 
 void encodeRequest(ByteWriter &w, const Request &q)
@@ -502,29 +695,31 @@ void encodeRequest(ByteWriter &w, const Request &q)
 	w.u8(0); /* reserved */
 }
 
-Result<Message, DecodeError> decodeRequest(ByteReader &r)
+Result<Message, DecodeError> decodeRequest(ByteReader &r, uint8_t version)
 {
 	Request q;
 	uint8_t reserved;
 	if (!r.u8(q.what) || !r.u8(reserved))
 		return unexpected(DecodeError::Truncated);
-	if (reserved != 0 || !requestValid(q))
+	if (reserved != 0 || !requestValid(q, version))
 		return unexpected(DecodeError::BadValue);
 	return Message{ q };
 }
 
 /* ---- header and trailer ----------------------------------------------- */
 
-bool messageValid(const Message &message)
+bool messageValid(const Message &message, uint8_t version, const ModelDirectory *models)
 {
 	switch (message.index()) {
 	case 0: return sessionValid(std::get<SessionParams>(message));
 	case 1: return fragmentValid(std::get<TextureFragment>(message));
-	case 2: return keyframeValid(std::get<KeyframeMessage>(message));
+	case 2: return keyframeValid(std::get<KeyframeMessage>(message), version, models);
 	case 3: return static_cast<uint8_t>(std::get<Bye>(message).reason) <= kMaxByeReason;
-	case 4: return nackValid(std::get<Nack>(message));
-	case 5: return heartbeatValid(std::get<Heartbeat>(message));
-	default: return requestValid(std::get<Request>(message));
+	case 4: return nackValid(std::get<Nack>(message), version);
+	case 5: return heartbeatValid(std::get<Heartbeat>(message), version);
+	case 6: return requestValid(std::get<Request>(message), version);
+	default:
+		return version == kVersion2 && modelFragmentValid(std::get<ShapeModelFragment>(message));
 	}
 }
 
@@ -569,13 +764,11 @@ Result<std::vector<uint8_t>, EncodeError> encodeDatagram(const DatagramHeader &h
 							  const Message &message,
 							  const ModelDirectory *models)
 {
-	(void)models;
-	if (std::holds_alternative<ShapeModelFragment>(message))
-		return unexpected(EncodeError::BadValue);
 	const bool v2 = header.version == kVersion2;
 	if (header.version != kVersion && !v2)
 		return unexpected(EncodeError::BadValue);
-	if ((header.flags & ~(v2 ? kFlagsKnownV2 : kFlagsKnown)) != 0 || !messageValid(message))
+	if ((header.flags & ~(v2 ? kFlagsKnownV2 : kFlagsKnown)) != 0 ||
+	    !messageValid(message, header.version, models))
 		return unexpected(EncodeError::BadValue);
 	const bool isSession = message.index() == 0;
 	if (isSession && !sessionV2Valid(std::get<SessionParams>(message), header.version))
@@ -607,11 +800,15 @@ Result<std::vector<uint8_t>, EncodeError> encodeDatagram(const DatagramHeader &h
 			encodeSessionV2Extra(w, std::get<SessionParams>(message));
 		break;
 	case 1: encodeFragment(w, std::get<TextureFragment>(message)); break;
-	case 2: encodeKeyframe(out, std::get<KeyframeMessage>(message), header.version); break;
+	case 2:
+		if (!encodeKeyframe(out, std::get<KeyframeMessage>(message), header.version, models))
+			return unexpected(EncodeError::BadValue);
+		break;
 	case 3: encodeBye(w, std::get<Bye>(message)); break;
-	case 4: encodeNack(w, std::get<Nack>(message)); break;
+	case 4: encodeNack(w, std::get<Nack>(message), header.version); break;
 	case 5: encodeHeartbeat(w, std::get<Heartbeat>(message)); break;
 	case 6: encodeRequest(w, std::get<Request>(message)); break;
+	case 7: encodeModelFragment(w, std::get<ShapeModelFragment>(message)); break;
 	default: return unexpected(EncodeError::BadValue);
 	}
 
@@ -626,7 +823,6 @@ Result<std::vector<uint8_t>, EncodeError> encodeDatagram(const DatagramHeader &h
 Result<Datagram, DecodeError> decodeDatagram(std::span<const uint8_t> bytes, const DecodeLimits &limits,
 					     const ModelDirectory *models)
 {
-	(void)models;
 	if (bytes.size() > limits.maxDatagramSize)
 		return unexpected(DecodeError::TooLarge);
 
@@ -644,7 +840,7 @@ Result<Datagram, DecodeError> decodeDatagram(std::span<const uint8_t> bytes, con
 		return unexpected(DecodeError::BadVersion);
 	const bool v2 = version == kVersion2;
 	const uint8_t type = versionType & 0x0f;
-	if (type < static_cast<uint8_t>(MessageType::Session) || type > kMaxMessageTypeV1)
+	if (type < static_cast<uint8_t>(MessageType::Session) || type > (v2 ? kMaxMessageType : kMaxMessageTypeV1))
 		return unexpected(DecodeError::UnknownType);
 	if (!r.u8(flags))
 		return unexpected(DecodeError::Truncated);
@@ -689,11 +885,12 @@ Result<Datagram, DecodeError> decodeDatagram(std::span<const uint8_t> bytes, con
 	switch (static_cast<MessageType>(type)) {
 	case MessageType::Session: m = decodeSession(body, limits, version); break;
 	case MessageType::BaseTexture: m = decodeFragment(body); break;
-	case MessageType::Keyframe: m = decodeKeyframe(body, limits, version); break;
+	case MessageType::Keyframe: m = decodeKeyframe(body, limits, version, models); break;
 	case MessageType::Bye: m = decodeBye(body); break;
-	case MessageType::Nack: m = decodeNack(body); break;
-	case MessageType::Heartbeat: m = decodeHeartbeat(body); break;
-	default: m = decodeRequest(body); break;
+	case MessageType::Nack: m = decodeNack(body, version); break;
+	case MessageType::Heartbeat: m = decodeHeartbeat(body, version); break;
+	case MessageType::Request: m = decodeRequest(body, version); break;
+	case MessageType::ShapeModel: m = decodeModelFragment(body); break;
 	}
 	if (!m)
 		return unexpected(m.error());

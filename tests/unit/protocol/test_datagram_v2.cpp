@@ -318,12 +318,20 @@ TEST(DatagramV2, RoundTripEveryMessageInEveryForm)
 			EXPECT_EQ(d->header, decodedHeader(h)) << s.name << " " << f.name;
 			EXPECT_EQ(d->header.shortForm(), !(f.flags & kFlagLong));
 			EXPECT_EQ(d->message, s.message) << s.name << " " << f.name;
-			/* Long with CRC is v1's layout under version 2, for the messages whose body v2 kept. */
+			/*
+			 * Long with CRC is v1's layout under version 2, for the messages whose body v2 kept;
+			 * a NACK's is v1's after the object byte (11.11).
+			 */
 			if (f.flags == (kFlagLong | kFlagCrc) && !isSession && !std::holds_alternative<KeyframeMessage>(s.message)) {
 				auto v1 = encodeDatagram(DatagramHeader{ 0, h.session, h.sequence }, s.message);
 				ASSERT_TRUE(v1.ok());
-				EXPECT_EQ(e->size(), v1->size()) << s.name;
-				EXPECT_TRUE(std::equal(e->begin() + 3, e->end() - 4, v1->begin() + 3)) << s.name;
+				const bool nack = std::holds_alternative<Nack>(s.message);
+				EXPECT_EQ(e->size(), v1->size() + (nack ? 1 : 0)) << s.name;
+				EXPECT_TRUE(std::equal(e->begin() + 3, e->begin() + kHeaderSize, v1->begin() + 3)) << s.name;
+				if (nack)
+					EXPECT_EQ(e->at(kHeaderSize), kNackTexture);
+				EXPECT_TRUE(std::equal(e->begin() + kHeaderSize + (nack ? 1 : 0), e->end() - 4,
+						       v1->begin() + kHeaderSize)) << s.name;
 			}
 		}
 	}
@@ -403,7 +411,8 @@ TEST(DatagramV2, HeaderErrors)
 		d[1] = static_cast<uint8_t>((version << 4) | 1);
 		EXPECT_EQ(decodeError(d), DecodeError::BadVersion) << int(version);
 	}
-	for (uint8_t type : { 0, 8, 15 }) {
+	/* Type 8 is v2's SHAPE_MODEL (11.10); a v1 type 8 is test_shape_model_wire.cpp's. */
+	for (uint8_t type : { 0, 9, 15 }) {
 		std::vector<uint8_t> d = kGoldenShortKeyframe;
 		d[1] = static_cast<uint8_t>(0x20 | type);
 		EXPECT_EQ(decodeError(d), DecodeError::UnknownType) << int(type);
@@ -606,12 +615,12 @@ TEST(DatagramV2, V1SessionCannotCarryV2Fields)
 
 TEST(DatagramV2, KeyframeErrors)
 {
-	/* A MODEL record (kind bit 1) is reserved: refused, first record or a later one. */
+	/* A MODEL record (kind bit 1) without a directory: refused, first record or a later one (its length is unknown). */
 	auto modelFirst = handMadeKeyframe(10, [](RangeBitWriter &w) {
 		w.bits(0, kRecordCountBits);
 		w.bit(true);
 	});
-	EXPECT_EQ(decodeError(modelFirst), DecodeError::BadValue);
+	EXPECT_EQ(decodeError(modelFirst), DecodeError::UnknownModel);
 	/* The golden's records, the second one marked MODEL. */
 	auto modelSecond = handMadeKeyframe(10, [](RangeBitWriter &w) {
 		w.bits(1, kRecordCountBits);
@@ -626,7 +635,7 @@ TEST(DatagramV2, KeyframeErrors)
 		w.expGolomb(2);		/* frame 7 */
 		w.bit(true);		/* MODEL */
 	});
-	EXPECT_EQ(decodeError(modelSecond), DecodeError::BadValue);
+	EXPECT_EQ(decodeError(modelSecond), DecodeError::UnknownModel);
 	/* The same stream written as POINTS and completed decodes: the kind bit alone was refused. */
 	auto points = handMadeKeyframe(10, [](RangeBitWriter &w) {
 		w.bits(1, kRecordCountBits);

@@ -133,6 +133,8 @@ inline constexpr uint8_t kMaxNackObject = 2;
 
 /* SHAPE_MODEL body (v2): model id (1), then BASE_TEXTURE's index (2), count (2), length (2), data. */
 inline constexpr std::size_t kModelFragmentHeaderSize = 1 + 6;
+/* The model id's byte comes out of the data, so a full fragment's datagram stays 1200 bytes. */
+inline constexpr std::size_t kMaxModelFragmentPayload = kMaxFragmentPayload - 1;
 /* MODEL records name their model by id mod 4 (2 bits): a receiver holds the current and the previous model. */
 inline constexpr unsigned kModelTagBits = 2;
 inline constexpr unsigned kModelTags = 1u << kModelTagBits;
@@ -177,6 +179,7 @@ static_assert(kHeartbeatBodySize == 1 + 1 + 2 + 4 + 4 + 4 + 4 + 4 + 8 + 8 + 8);
 static_assert(kRequestBodySize == 1 + 1);
 static_assert(kOverhead <= 16, "header + trailer must stay within 16 bytes");
 static_assert(kMaxFragmentPayload == 1179);
+static_assert(kOverhead + kModelFragmentHeaderSize + kMaxModelFragmentPayload == kMaxDatagramSize);
 static_assert(kCoordMin == -268435456 && kCoordMax == 268435455);
 /* Residuals of a predictive record stay below 2^30, so their zigzag fits the escape. */
 static_assert(kAnchorBits + 2 <= kRiceEscapeBits);
