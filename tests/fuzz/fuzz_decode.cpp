@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* libFuzzer target: decodeDatagram on arbitrary bytes, feeding the receiver-side state. */
+/* libFuzzer target: decodeDatagram on arbitrary bytes (with and without a shape model directory), feeding the receiver-side state. */
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -22,6 +22,23 @@ ReceiverConfig sessionConfig()
 	return c;
 }
 
+/*
+ * A fixed directory with a three-mode model at tag 1 (flat priors), so that
+ * MODEL records get decoded too; the corpus's MODEL seeds are coded with it
+ * (tests/fuzz/corpus/make_corpus.cpp).
+ */
+const ModelDirectory &fuzzModels()
+{
+	static const ModelDirectory models = [] {
+		ModelDirectory d;
+		ModelRecordPriors p;
+		p.coefficients.resize(3);
+		d.byTag[1] = p;
+		return d;
+	}();
+	return models;
+}
+
 struct Receiver {
 	KeyframeDecoder keyframes{ kSchemeDlib68Iris2Points, 8 };
 	ReceiverSession session{ sessionConfig() };
@@ -29,15 +46,33 @@ struct Receiver {
 	TextureReassembler texture{ 64 * 1024 };
 };
 
-/* Anything that decodes must survive encode -> decode unchanged. */
-void checkRoundTrip(const Datagram &d)
+/* Anything that decodes must survive encode -> decode unchanged (under the same directory). */
+void checkRoundTrip(const Datagram &d, const ModelDirectory *models)
 {
-	auto bytes = encodeDatagram(d.header, d.message);
+	auto bytes = encodeDatagram(d.header, d.message, models);
 	if (!bytes)
 		__builtin_trap();
-	auto again = decodeDatagram(*bytes);
+	auto again = decodeDatagram(*bytes, {}, models);
 	if (!again || !(again->header == d.header) || !(again->message == d.message))
 		__builtin_trap();
+}
+
+/*
+ * With the directory: what decodes without it decodes the same with it
+ * (only MODEL records need it), and a MODEL record decodes only with it.
+ */
+void checkWithModels(std::span<const uint8_t> bytes, const Result<Datagram, DecodeError> &plain)
+{
+	auto d = decodeDatagram(bytes, {}, &fuzzModels());
+	if (plain && (!d || !(d->message == plain->message)))
+		__builtin_trap();
+	if (!d)
+		return;
+	checkRoundTrip(*d, &fuzzModels());
+	if (auto *k = std::get_if<KeyframeMessage>(&d->message))
+		for (const CodedKeyframe &c : k->records)
+			if (isModelCoding(c.coding) && (plain || c.modelTag != 1 || c.model.coefficients.size() != 3))
+				__builtin_trap();
 }
 
 void feed(Receiver &rx, std::span<const uint8_t> bytes, SessionTime now)
@@ -48,12 +83,13 @@ void feed(Receiver &rx, std::span<const uint8_t> bytes, SessionTime now)
 	if (rx.session.heldDatagrams() > 8)
 		__builtin_trap();
 	auto d = decodeDatagram(bytes);
+	checkWithModels(bytes, d);
 	if (!d) {
 		if (toString(d.error()) == nullptr)
 			__builtin_trap();
 		return;
 	}
-	checkRoundTrip(*d);
+	checkRoundTrip(*d, nullptr);
 	if (auto *s = std::get_if<SessionParams>(&d->message)) {
 		(void)rx.texture.begin(*s);
 	} else if (auto *f = std::get_if<TextureFragment>(&d->message)) {
