@@ -992,7 +992,8 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 		stats_.refused++;
 		return;
 	}
-	if (n.fragmentCount != texture_->fragmentCount()) {
+	/* Model and sequence NACKs (v2) name objects this sender does not send yet: never texture fragments. */
+	if (n.object != kNackTexture || n.fragmentCount != texture_->fragmentCount()) {
 		stats_.wrongSession++;
 		return;
 	}
