@@ -328,8 +328,9 @@ TEST(DatagramV2, RoundTripEveryMessageInEveryForm)
 				const bool nack = std::holds_alternative<Nack>(s.message);
 				EXPECT_EQ(e->size(), v1->size() + (nack ? 1 : 0)) << s.name;
 				EXPECT_TRUE(std::equal(e->begin() + 3, e->begin() + kHeaderSize, v1->begin() + 3)) << s.name;
-				if (nack)
+				if (nack) {
 					EXPECT_EQ(e->at(kHeaderSize), kNackTexture);
+				}
 				EXPECT_TRUE(std::equal(e->begin() + kHeaderSize + (nack ? 1 : 0), e->end() - 4,
 						       v1->begin() + kHeaderSize)) << s.name;
 			}
