@@ -588,4 +588,20 @@ Result<FeatureVector, ShapeModelError> synthesiseQuantised(const QuantisedShapeM
 	return out;
 }
 
+Result<std::vector<int32_t>, ShapeModelError> toCoordinateCodes(const std::array<int32_t, kShapeDims> &coords,
+								uint16_t quantStep)
+{
+	if (quantStep == 0)
+		return unexpected(ShapeModelError::BadOptions);
+	std::vector<int32_t> out(coords.size());
+	const int64_t q = quantStep;
+	for (std::size_t i = 0; i < coords.size(); i++) {
+		const int64_t c = coords[i];
+		/* |c| <= 2^30 and q >= 1: the quotient fits 32 bits. */
+		const int64_t m = ((c < 0 ? -c : c) * 2 + q) / (2 * q);
+		out[i] = static_cast<int32_t>(c < 0 ? -m : m);
+	}
+	return out;
+}
+
 } /* namespace facewire::common */

@@ -238,6 +238,15 @@ Result<ShapeFit, ShapeModelError> dequantiseShapeFit(const QuantisedShapeModel &
 Result<std::array<int32_t, kShapeDims>, ShapeModelError> synthesiseQuantisedCoords(const QuantisedShapeModel &model,
 										   const QuantisedShape &shape);
 
+/*
+ * Synthesised coordinates (1/1024 px) in the session's coordinate steps of
+ * quantStep/1024 px, as quantise() lays keyframes out: round(c / quantStep),
+ * half away from zero, in integers, so that the sender and the receiver get
+ * the same codes. BadOptions for a quantStep of 0.
+ */
+Result<std::vector<int32_t>, ShapeModelError> toCoordinateCodes(const std::array<int32_t, kShapeDims> &coords,
+								uint16_t quantStep);
+
 /* The same as points: coords / 1024 (exact in float for frames up to 16384 px). */
 Result<FeatureVector, ShapeModelError> synthesiseQuantised(const QuantisedShapeModel &model, const QuantisedShape &shape);
 

@@ -8,6 +8,7 @@
 
 #include "facewire/protocol/errors.h"
 #include "facewire/protocol/result.h"
+#include "facewire/protocol/shape_model_object.h"
 
 namespace facewire::protocol {
 
@@ -29,6 +30,24 @@ public:
 	 * is not the model's or the shape leaves the coordinate range.
 	 */
 	virtual Result<std::vector<int32_t>, DecodeError> synthesise(uint8_t tag, std::span<const int32_t> codes) const = 0;
+};
+
+/*
+ * What a receiver session plugs in: it hands over each model object it has
+ * reassembled and checked (its CRC and layout), and the synthesis must then
+ * answer for the object's tag. quantStep is the SESSION's coordinate step.
+ */
+class ModelStore : public ModelSynthesis
+{
+public:
+	/*
+	 * Holds the model under tag, replacing what held it. False (nothing
+	 * held under tag then) when the numbers do not make a model the
+	 * synthesis can use, e.g. a point count that is not the scheme's.
+	 */
+	virtual bool load(uint8_t tag, const ShapeModelObject &object, uint16_t quantStep) = 0;
+	/* Forget every model: a new session. */
+	virtual void clear() = 0;
 };
 
 } /* namespace facewire::protocol */
