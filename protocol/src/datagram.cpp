@@ -58,7 +58,8 @@ bool sessionV2Valid(const SessionParams &s, uint8_t version)
 		return s.modelSize == 0 && s.modelFragments == 0 && s.modelCrc == 0;
 	if (s.modelSize == 0 || s.modelSize > kMaxModelSize)
 		return false;
-	return (uint32_t{ s.modelSize } + s.fragmentSize - 1) / s.fragmentSize == s.modelFragments;
+	const uint32_t piece = modelFragmentSize(s.fragmentSize);
+	return (uint32_t{ s.modelSize } + piece - 1) / piece == s.modelFragments;
 }
 
 void encodeSession(ByteWriter &w, const SessionParams &s)

@@ -916,3 +916,35 @@ TEST(ShapeModelObjectCodec, CorruptedBytesNeverCrashAndStayCanonical)
 	/* Most single changes are other valid objects (a mean, a mode value): the check above ran. */
 	EXPECT_GT(decoded, b.size());
 }
+
+namespace facewire::protocol {
+namespace {
+
+/* A SESSION counts the model's fragments at SHAPE_MODEL's payload (1178 at most), not at a texture's 1179. */
+TEST(ShapeModelWire, SessionCountsModelFragmentsAtTheirOwnSize)
+{
+	SessionParams s;
+	s.width = 640;
+	s.height = 480;
+	s.frameRateNum = 30;
+	s.textureSize = 5000;
+	s.fragmentSize = static_cast<uint16_t>(kMaxFragmentPayload);
+	s.fragmentCount = 5;
+	s.modelId = 1;
+	s.modelSize = 2 * static_cast<uint16_t>(kMaxFragmentPayload); /* 2 pieces of 1179, 3 of 1178 */
+	s.modelCrc = 1;
+	const DatagramHeader h{ kFlagLong, 1, 1, kVersion2 };
+	s.modelFragments = 2;
+	EXPECT_FALSE(encodeDatagram(h, Message{ s }).ok());
+	s.modelFragments = 3;
+	auto bytes = encodeDatagram(h, Message{ s });
+	ASSERT_TRUE(bytes.ok());
+	auto d = decodeDatagram(*bytes);
+	ASSERT_TRUE(d.ok());
+	EXPECT_EQ(std::get<SessionParams>(d->message).modelFragments, 3);
+	EXPECT_EQ(modelFragmentSize(1179), kMaxModelFragmentPayload);
+	EXPECT_EQ(modelFragmentSize(600), 600);
+}
+
+} /* namespace */
+} /* namespace facewire::protocol */

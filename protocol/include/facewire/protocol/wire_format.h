@@ -135,6 +135,15 @@ inline constexpr uint8_t kMaxNackObject = 2;
 inline constexpr std::size_t kModelFragmentHeaderSize = 1 + 6;
 /* The model id's byte comes out of the data, so a full fragment's datagram stays 1200 bytes. */
 inline constexpr std::size_t kMaxModelFragmentPayload = kMaxFragmentPayload - 1;
+/*
+ * The model is cut in pieces of the SESSION's fragment size, but at most
+ * kMaxModelFragmentPayload (SHAPE_MODEL's body has the model id's byte more
+ * than BASE_TEXTURE's): what modelFragments counts.
+ */
+constexpr uint16_t modelFragmentSize(uint16_t fragmentSize)
+{
+	return fragmentSize < kMaxModelFragmentPayload ? fragmentSize : static_cast<uint16_t>(kMaxModelFragmentPayload);
+}
 /* MODEL records name their model by id mod 4 (2 bits): a receiver holds the current and the previous model. */
 inline constexpr unsigned kModelTagBits = 2;
 inline constexpr unsigned kModelTags = 1u << kModelTagBits;
