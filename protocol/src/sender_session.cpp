@@ -2,6 +2,7 @@
 /* Sender session: SESSION repeats, redundant keyframes, paced texture, guarded repairs. */
 #include "facewire/protocol/sender_session.h"
 
+#include "facewire/protocol/crc32c.h"
 #include "facewire/protocol/keyframe_coding.h"
 
 #include <algorithm>
@@ -101,6 +102,13 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 	lastSent_ = now;
 	passIndex_ = 0;
 	nextPass_ = kNever;
+	model_.reset();
+	modelId_ = previousModelId_ = 0;
+	previousReady_ = false;
+	directory_ = {};
+	modelPassIndex_.reset();
+	nextModelPass_ = modelPassEnded_ = kNever;
+	modelSessionSent_ = false;
 	refilled_ = now;
 	tokens_ = limited() ? double(kMaxDatagramSize + config_.ipHeaderSize) : 0;
 	return p;
@@ -233,7 +241,7 @@ SenderSession::SendVerdict SenderSession::trySend(std::vector<Outgoing> &out, co
 		return SendVerdict::Exhausted;
 	const MessageType type = messageType(message);
 	const DatagramHeader h = header(type, sequence_, now);
-	auto bytes = encodeDatagram(h, message);
+	auto bytes = encodeDatagram(h, message, &directory_);
 	if (!bytes)
 		return SendVerdict::EncodeFailed;
 	const std::size_t sealed = bytes->size() + (type == MessageType::Session ? config_.sessionSealGrowth : config_.sealGrowth);
@@ -298,8 +306,13 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 	refill(now);
 
 	/* SESSION first: nothing else means anything to a receiver without it. */
+	const uint32_t sessionSequence = sequence_;
 	if (now >= nextSession_ && trySend(out, Message{ params_ }, std::nullopt, Lane::Priority, now) == SendVerdict::Sent) {
 		lastSession_ = now;
+		if (modelId_ != 0 && !modelSessionSent_) {
+			modelSessionSent_ = true;
+			modelSessionSequence_ = sessionSequence;
+		}
 		/* Known destination: only its answering counts (a stranger's handshake says nothing of it). */
 		const bool answered = destination_ ? destinationAnswers() : stats_.handshakenPeers > 0;
 		nextSession_ = now + (answered ? config_.sessionRepeatHandshaken : config_.sessionRepeat);
@@ -361,8 +374,13 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 	for (auto &[id, p] : peers_) {
 		if (!p.wantSession || now - p.lastSessionReply < config_.minSessionGap)
 			continue;
+		const uint32_t replySequence = sequence_;
 		if (trySend(out, Message{ params_ }, id, Lane::Priority, now) != SendVerdict::Sent)
 			break;
+		if (modelId_ != 0 && !modelSessionSent_) {
+			modelSessionSent_ = true;
+			modelSessionSequence_ = replySequence;
+		}
 		p.wantSession = false;
 		p.lastSessionReply = now;
 		/* A receiver that asks for SESSION joined late: it needs the base frame's points too. */
@@ -422,14 +440,18 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 			(void)sendBaseKeyframe(out, std::nullopt, now);
 	}
 	while (!blocked && passIndex_) {
-		if (trySend(out, Message{ texture_->fragment(*passIndex_) }, std::nullopt, Lane::Texture, now) != SendVerdict::Sent)
+		if (trySend(out, Message{ texture_->fragment(*passIndex_) }, std::nullopt, Lane::Texture, now) != SendVerdict::Sent) {
+			blocked = true;
 			break;
+		}
 		if (++*passIndex_ == texture_->fragmentCount()) {
 			passIndex_.reset();
 			stats_.texturePasses++;
 			nextPass_ = config_.textureRepeat.count() > 0 ? now + config_.textureRepeat : kNever;
 		}
 	}
+	if (model_)
+		sendModel(out, blocked, now);
 
 	const bool silent = config_.heartbeatInterval.count() > 0 && now - lastSent_ >= config_.heartbeatInterval;
 	const bool clockDue = clockTime_ != 0 && config_.clockReportInterval.count() > 0 &&
@@ -521,14 +543,15 @@ SenderSession::SendVerdict SenderSession::sendBaseKeyframe(std::vector<Outgoing>
 
 void SenderSession::countParts(std::span<const uint8_t> sent, std::vector<CodedKeyframe> fresh)
 {
-	auto d = decodeDatagram(sent);
+	auto d = decodeDatagram(sent, {}, &directory_);
 	if (!d)
 		return;
 	const std::size_t overhead = datagramOverhead(d->header);
 	const std::size_t fixed = d->header.version == kVersion2 ? kKeyframeV2BodyFixedSize : kKeyframeBodyFixedSize;
 	std::size_t alone = overhead + fixed;
 	if (!fresh.empty()) {
-		auto bytes = encodeDatagram(d->header, Message{ KeyframeMessage{ params_.pointCount, std::move(fresh) } });
+		auto bytes = encodeDatagram(d->header, Message{ KeyframeMessage{ params_.pointCount, std::move(fresh) } },
+					    &directory_);
 		if (!bytes)
 			return;
 		alone = bytes->size();
@@ -590,9 +613,11 @@ SessionTime SenderSession::nextWakeup() const
 		if (holding)
 			t = std::min(t, due);
 	}
-	bool pending = (!keyframes_.empty() && !holding) || passIndex_.has_value();
+	bool pending = (!keyframes_.empty() && !holding) || passIndex_.has_value() || modelPassIndex_.has_value();
+	if (model_ && !modelPassIndex_)
+		t = std::min(t, std::max(nextModelPass_, lastPoll_));
 	for (const auto &[id, p] : peers_) {
-		pending = pending || !p.repairQueue.empty() || p.wantSession;
+		pending = pending || !p.repairQueue.empty() || !p.modelRepairQueue.empty() || p.wantSession;
 		/* Its gap, or the rate or its share if that is what held it back. */
 		if (p.wantChallengeReply) {
 			SessionTime w = p.lastChallengeReply + replyGap(p);
@@ -882,6 +907,148 @@ void SenderSession::queueRepair(Peer &p, uint16_t index, SessionTime now)
 	p.repairQueue.push_back(index);
 }
 
+void SenderSession::queueModelRepair(Peer &p, uint16_t index, SessionTime now)
+{
+	if (!model_ || index >= model_->fragmentCount())
+		return;
+	if (p.modelRepairs.size() != model_->fragmentCount()) {
+		p.modelRepairs.assign(model_->fragmentCount(), 0);
+		p.modelQueued.assign(model_->fragmentCount(), false);
+		p.modelRepairQueue.clear();
+	}
+	if (p.modelQueued[index])
+		return;
+	if (modelPassIndex_ && index >= *modelPassIndex_) {
+		stats_.repairsInPass++;
+		return;
+	}
+	if (now - p.repairsSince >= config_.repairWindow) {
+		std::fill(p.repairs.begin(), p.repairs.end(), 0);
+		std::fill(p.modelRepairs.begin(), p.modelRepairs.end(), 0);
+		p.repairsSince = now;
+	}
+	if (p.modelRepairs[index] >= config_.maxRepairsPerFragment) {
+		stats_.repairsCapped++;
+		return;
+	}
+	p.modelRepairs[index]++;
+	p.modelQueued[index] = true;
+	p.modelRepairQueue.push_back(index);
+}
+
+Result<std::size_t, EncodeError> SenderSession::setModel(uint8_t id, std::vector<uint8_t> object,
+							 const ModelRecordPriors &priors, SessionTime now)
+{
+	const uint8_t expected = modelId_ == 0 ? 0 : (modelId_ == 255 ? 1 : static_cast<uint8_t>(modelId_ + 1));
+	if (!running_ || config_.wireVersion != kVersion2 || id == 0 || (expected != 0 && id != expected) ||
+	    object.empty() || object.size() > kMaxModelSize || priors.coefficients.empty())
+		return unexpected(EncodeError::BadValue);
+	const uint32_t crc = crc32c(object);
+	const uint16_t size = static_cast<uint16_t>(object.size());
+	auto fragments = TextureFragmenter::create(std::move(object), TextureCodec::Jpeg,
+						   modelFragmentSize(params_.fragmentSize));
+	if (!fragments)
+		return unexpected(fragments.error());
+	SessionParams p = params_;
+	p.modelId = id;
+	p.modelSize = size;
+	p.modelFragments = fragments->fragmentCount();
+	p.modelCrc = crc;
+	if (!encodeDatagram(header(MessageType::Session, 0, now), Message{ p }))
+		return unexpected(EncodeError::BadValue);
+
+	previousReady_ = modelReady(modelId_, now);
+	previousModelId_ = modelId_;
+	/* The tag of the model two before is free again: at most the current and the previous are live. */
+	for (uint8_t t = 0; t < kModelTags; t++)
+		if (t != ModelDirectory::tagOf(previousModelId_) || previousModelId_ == 0)
+			directory_.byTag[t].reset();
+	directory_.byTag[ModelDirectory::tagOf(id)] = priors;
+	modelId_ = id;
+	model_ = std::move(*fragments);
+	params_ = p;
+	modelSessionSent_ = false;
+	nextSession_ = now;
+	modelPassIndex_.reset();
+	nextModelPass_ = now;
+	modelPassEnded_ = kNever;
+	for (auto &[pid, peer] : peers_) {
+		peer.heldModel = 0;
+		peer.modelRepairs.assign(model_->fragmentCount(), 0);
+		peer.modelQueued.assign(model_->fragmentCount(), false);
+		peer.modelRepairQueue.clear();
+	}
+	stats_.modelsSet++;
+	return std::size_t{ model_->fragmentCount() };
+}
+
+bool SenderSession::modelReady(uint8_t id, SessionTime now) const
+{
+	if (id == 0)
+		return false;
+	if (id == previousModelId_ && id != modelId_)
+		return previousReady_;
+	if (id != modelId_ || !model_)
+		return false;
+	std::size_t handshaken = 0;
+	for (const auto &[pid, p] : peers_) {
+		if (!p.handshaken)
+			continue;
+		handshaken++;
+		if (p.heldModel != id)
+			return false;
+	}
+	if (handshaken > 0)
+		return true;
+	return modelPassEnded_ != kNever && now - modelPassEnded_ >= config_.modelHold;
+}
+
+static ShapeModelFragment modelFragment(uint8_t id, const TextureFragment &f)
+{
+	return ShapeModelFragment{ id, f.index, f.count, f.data };
+}
+
+void SenderSession::sendModel(std::vector<Outgoing> &out, bool &blocked, SessionTime now)
+{
+	for (auto &[id, p] : peers_) {
+		while (!blocked && !p.modelRepairQueue.empty()) {
+			const uint16_t index = p.modelRepairQueue.front();
+			if (trySend(out, Message{ modelFragment(modelId_, model_->fragment(index)) }, id, Lane::Texture, now) !=
+			    SendVerdict::Sent) {
+				blocked = true;
+				break;
+			}
+			p.modelRepairQueue.pop_front();
+			p.modelQueued[index] = false;
+			stats_.modelRepairsSent++;
+		}
+	}
+	/* The texture's pass first: a model is no use to a receiver without a picture. */
+	if (blocked || passIndex_)
+		return;
+	if (!modelPassIndex_ && now >= nextModelPass_) {
+		if (stats_.modelPasses > 0 && destinationAnswers()) {
+			nextModelPass_ = config_.textureRepeat.count() > 0 ? now + config_.textureRepeat : kNever;
+			return;
+		}
+		modelPassIndex_ = 0;
+	}
+	while (modelPassIndex_) {
+		if (trySend(out, Message{ modelFragment(modelId_, model_->fragment(*modelPassIndex_)) }, std::nullopt,
+			    Lane::Texture, now) != SendVerdict::Sent) {
+			blocked = true;
+			return;
+		}
+		if (++*modelPassIndex_ == model_->fragmentCount()) {
+			modelPassIndex_.reset();
+			stats_.modelPasses++;
+			if (modelPassEnded_ == kNever)
+				modelPassEnded_ = now;
+			nextModelPass_ = config_.textureRepeat.count() > 0 ? now + config_.textureRepeat : kNever;
+		}
+	}
+}
+
 void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, SessionTime now)
 {
 	auto d = decodeDatagram(bytes);
@@ -953,6 +1120,13 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 		/* Loss reports count only from peers that proved themselves. */
 		if (p->handshaken)
 			onLossReport(from, *p, *h, now);
+		/*
+		 * Its model bit speaks of the model its SESSION names: of ours only
+		 * once it has seen our first SESSION that names it.
+		 */
+		if (p->handshaken && modelId_ != 0 && modelSessionSent_ &&
+		    static_cast<int32_t>(h->echoSequence - modelSessionSequence_) >= 0)
+			p->heldModel = (h->state & kStateHasModel) ? modelId_ : 0;
 		return;
 	}
 
@@ -975,6 +1149,9 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 				queueRepair(*p, i, now);
 			p->wantBase = true;
 		}
+		if ((q->what & kRequestModel) && model_)
+			for (uint16_t i = 0; i < model_->fragmentCount(); i++)
+				queueModelRepair(*p, i, now);
 		if (q->what & kRequestIntra) {
 			/* However many receivers ask, at most one intra record per gap. */
 			if (now - lastIntra_ >= config_.intraRequestGap) {
@@ -992,7 +1169,13 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 		stats_.refused++;
 		return;
 	}
-	/* Model and sequence NACKs (v2) name objects this sender does not send yet: never texture fragments. */
+	if (n.object == kNackModel && model_ && n.fragmentCount == model_->fragmentCount()) {
+		for (const NackRange &r : n.ranges)
+			for (uint32_t i = r.first; i < uint32_t{ r.first } + r.length; i++)
+				queueModelRepair(*p, static_cast<uint16_t>(i), now);
+		return;
+	}
+	/* Sequence NACKs (v2), and model NACKs of another model, name nothing this sender repairs. */
 	if (n.object != kNackTexture || n.fragmentCount != texture_->fragmentCount()) {
 		stats_.wrongSession++;
 		return;

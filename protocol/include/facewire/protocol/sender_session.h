@@ -115,6 +115,14 @@ struct SenderConfig {
 	 * receivers need that much more playout delay (--jitter-ms).
 	 */
 	SessionTime maxDelay{ 0 };
+	/*
+	 * With no handshaken peer to say it holds the model (no return path),
+	 * MODEL records start this long after the model's first pass ended:
+	 * SESSION repeats name the model meanwhile, and a receiver that missed
+	 * fragments cannot ask. With handshaken peers, when every one of them
+	 * reports holding it.
+	 */
+	SessionTime modelHold = std::chrono::seconds(2);
 	/* REQUEST intra is honoured at most this often, whoever asks (intra records cost ~2x). */
 	SessionTime intraRequestGap = std::chrono::seconds(1);
 	/* The least gap between two challenge replies to one unproven peer. */
@@ -150,6 +158,9 @@ struct SenderStats {
 	uint64_t repairsSent = 0;	/* fragments sent to a peer on NACK or REQUEST */
 	uint64_t repairsCapped = 0;	/* fragments not sent again: maxRepairsPerFragment reached */
 	uint64_t repairsInPass = 0;	/* asked for, but the running stream pass is still to send them */
+	uint64_t modelsSet = 0;		/* shape models the session named (setModel) */
+	uint64_t modelPasses = 0;	/* complete passes of the current model to the stream destination */
+	uint64_t modelRepairsSent = 0;	/* model fragments sent to a peer on NACK or REQUEST */
 	uint64_t keyframesDropped = 0;	/* queue overflow under the rate limit */
 	uint64_t keyframesSent = 0;
 	uint64_t texturePasses = 0;	/* complete passes to the stream destination */
@@ -190,6 +201,22 @@ public:
 	 */
 	Result<SessionParams, EncodeError> start(const SessionParams &params, std::vector<uint8_t> texture,
 						 SessionTime now);
+
+	/*
+	 * v2: the session's shape model from now on (docs/protocol.md 11.10):
+	 * SESSION names it (sent again at once), its object goes to the stream
+	 * destination in a pass after the texture's, like the texture, and is
+	 * repaired on NACK (object kNackModel) and REQUEST (kRequestModel) of
+	 * handshaken peers. MODEL records of it and of the model before it may
+	 * be pushed once modelReady() says so. ids go up by one (1..255, then
+	 * 1). Returns its fragment count; BadValue in v1, before start(), for id
+	 * 0, an id that is not the previous + 1, empty or oversized bytes, or
+	 * priors without coefficients.
+	 */
+	Result<std::size_t, EncodeError> setModel(uint8_t id, std::vector<uint8_t> object, const ModelRecordPriors &priors,
+						  SessionTime now);
+	/* Whether receivers hold model id: MODEL records of it may go (see modelHold). */
+	bool modelReady(uint8_t id, SessionTime now) const;
 
 	/* Queues the keyframe; it goes out at the next poll(), ahead of texture fragments. */
 	Result<std::size_t, EncodeError> pushKeyframe(const KeyframeRecord &record, SessionTime now);
@@ -252,6 +279,11 @@ private:
 		SessionTime repairsSince{ 0 };
 		std::vector<bool> queued;
 		std::deque<uint16_t> repairQueue;
+		/* The model its HEARTBEATs say it holds (0: none), and its model repairs. */
+		uint8_t heldModel = 0;
+		std::vector<uint8_t> modelRepairs;
+		std::vector<bool> modelQueued;
+		std::deque<uint16_t> modelRepairQueue;
 		/* Loss from its HEARTBEATs: the counters of the last one, and a smoothed fraction. */
 		bool reported = false;
 		bool measured = false;	/* two reports: one interval's loss is known */
@@ -296,6 +328,8 @@ private:
 	Peer *peer(PeerId id, SessionTime now);
 	void expirePeers(SessionTime now);
 	void queueRepair(Peer &p, uint16_t index, SessionTime now);
+	void queueModelRepair(Peer &p, uint16_t index, SessionTime now);
+	void sendModel(std::vector<Outgoing> &out, bool &blocked, SessionTime now);
 	void onLossReport(PeerId id, Peer &p, const Heartbeat &h, SessionTime now);
 	Heartbeat heartbeat() const;
 	void adaptRedundancy(SessionTime now);
@@ -367,6 +401,22 @@ private:
 	uint64_t keyframesSized_ = 0;
 
 	std::map<PeerId, Peer> peers_;
+
+	/*
+	 * v2 shape model: the current one's object, cut like the texture; the
+	 * priors of it and of the one before, which KEYFRAMEs are coded with.
+	 */
+	std::optional<TextureFragmenter> model_;
+	uint8_t modelId_ = 0;
+	uint8_t previousModelId_ = 0;
+	bool previousReady_ = false;
+	ModelDirectory directory_;
+	std::optional<uint16_t> modelPassIndex_;
+	SessionTime nextModelPass_ = kNever;
+	SessionTime modelPassEnded_ = kNever;
+	/* The first SESSION naming the current model: a HEARTBEAT echoing it or later speaks of this model. */
+	bool modelSessionSent_ = false;
+	uint32_t modelSessionSequence_ = 0;
 
 	SessionTime lowLossSince_ = kNever;
 	uint32_t clockFrame_ = 0;
