@@ -53,6 +53,9 @@ int main(int argc, char **argv)
 		       "Wire format: 2 (short headers, no CRC on UDP; the default) or 1 (for receivers built before v2; "
 		       "what --key speaks)")
 		->check(CLI::Range(1, 2));
+	app.add_flag("--shape-model", cfg.shapeModel,
+		     "Wire v2: learn a shape model of the speaker, send it once, then keyframes as its codes "
+		     "(receivers that hold it say so; docs/protocol.md 11.10)");
 	app.add_flag("!--fixed-redundancy", cfg.adaptiveRedundancy,
 		     "Always send --redundancy records (default: 2 while receivers report under 2% loss)");
 	app.add_option("--texture-repeat", cfg.textureRepeatSeconds,

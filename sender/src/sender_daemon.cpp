@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 /* The sender daemon: frame clock, analysis, keyframes, session and link on one thread. */
 #include "facewire/sender/sender_daemon.h"
+#include "facewire/sender/shape_model_coder.h"
 
 #include <chrono>
 #include <fstream>
@@ -75,6 +76,8 @@ private:
 	void newSessionIdentity();
 	void finish(const char *why);
 	void lingerAfterEnd();
+	/* The keyframe as it goes on the wire: the shape model's codes when receivers hold a model. */
+	proto::KeyframeRecord keyframeRecord(const Keyframe &k);
 	void writeStats();
 	void scheduleStats();
 
@@ -92,6 +95,7 @@ private:
 	common::LogRateLimiter waitLog_{ 1, std::chrono::seconds(5) };
 	std::unique_ptr<FaceAnalyzer> analyzer_;
 	KeyframePipeline pipeline_;
+	std::optional<ShapeModelCoder> shapeCoder_;
 	common::LandmarkFilter filter_;
 	std::unique_ptr<transport::Link> link_;
 	std::optional<proto::SenderSession> session_;
@@ -358,7 +362,7 @@ void SenderDaemon::onFrameTick()
 		pipeline_.finish(keys);
 		for (const auto &k : keys)
 			if (session_->running())
-				(void)session_->pushKeyframe({ static_cast<uint32_t>(k.frame), common::quantise(k.points, config_.stream.quantStep) }, now());
+				(void)session_->pushKeyframe(keyframeRecord(k), now());
 		keyframes_ += static_cast<int64_t>(keys.size());
 		sendAll(session_->poll(now()));
 		ended_ = true;
@@ -451,6 +455,11 @@ void SenderDaemon::onFrameTick()
 		}
 		FW_LOG(Proto, info, "base texture: frame {}, {} bytes in {} fragments", f, started->textureSize,
 		       started->fragmentCount);
+		/* A model is the speaker's own, so each session learns one afresh. */
+		if (config_.shapeModel && sessionConfig_.wireVersion == proto::kVersion2)
+			shapeCoder_.emplace(ShapeModelCoderConfig{}, started->quantStep);
+		else
+			shapeCoder_.reset();
 	}
 
 	std::vector<Keyframe> keys;
@@ -459,7 +468,7 @@ void SenderDaemon::onFrameTick()
 	for (const auto &k : keys) {
 		if (!session_->running())
 			continue;
-		auto pushed = session_->pushKeyframe({ static_cast<uint32_t>(k.frame), common::quantise(k.points, config_.stream.quantStep) }, now());
+		auto pushed = session_->pushKeyframe(keyframeRecord(k), now());
 		if (!pushed)
 			FW_LOG(Proto, warn, "keyframe {}: {}", k.frame, proto::toString(pushed.error()));
 		++keyframes_;
@@ -493,6 +502,29 @@ void SenderDaemon::onFrameTick()
  * on a thin link the first texture pass is finished first (up to
  * kTextureFinishLimit), then repairs are answered for --linger, then BYE.
  */
+proto::KeyframeRecord SenderDaemon::keyframeRecord(const Keyframe &k)
+{
+	const uint32_t frame = static_cast<uint32_t>(k.frame);
+	if (!shapeCoder_)
+		return { frame, common::quantise(k.points, config_.stream.quantStep) };
+	const proto::SessionTime t = now();
+	if (auto m = shapeCoder_->observe(k.points)) {
+		const std::size_t size = m->object.size();
+		auto set = session_->setModel(m->id, std::move(m->object), m->priors, t);
+		if (set)
+			FW_LOG(Proto, info, "shape model {}: learned from {} keyframes, {} bytes in {} fragments", m->id,
+			       m->trainingFrames, size, *set);
+		else
+			FW_LOG(Proto, warn, "shape model {}: the session cannot send it: {}", m->id, proto::toString(set.error()));
+	}
+	/* The newest model the receivers hold; the one before it while the newest is on its way. */
+	const uint8_t current = shapeCoder_->currentId();
+	const uint8_t previous = current <= 1 ? (current == 1 && shapeCoder_->stats().modelsLearned > 1 ? 255 : 0)
+					      : static_cast<uint8_t>(current - 1);
+	const uint8_t id = session_->modelReady(current, t) ? current : session_->modelReady(previous, t) ? previous : 0;
+	return shapeCoder_->code(frame, k.points, id);
+}
+
 void SenderDaemon::lingerAfterEnd()
 {
 	const bool passDone = !session_->running() || session_->stats().texturePasses > 0;
@@ -580,6 +612,14 @@ void SenderDaemon::writeStats()
 	j["texture_repeats_skipped"] = s.textureRepeatsSkipped;
 	j["max_keyframe_delay_ms"] = static_cast<double>(s.maxKeyframeDelay.count()) / 1000.0;
 	j["wire_version"] = sessionConfig_.wireVersion;
+	if (shapeCoder_) {
+		const ShapeModelCoderStats &m = shapeCoder_->stats();
+		j["shape_model"] = { { "models_learned", m.modelsLearned }, { "learn_failures", m.learnFailures },
+				     { "model_records", m.modelRecords }, { "residual_records", m.residualRecords },
+				     { "residual_points", m.residualPoints }, { "fit_failures", m.fitFailures },
+				     { "current_id", shapeCoder_->currentId() }, { "models_set", s.modelsSet },
+				     { "model_passes", s.modelPasses }, { "model_repairs_sent", s.modelRepairsSent } };
+	}
 	const auto &kp = s.keyframeParts;
 	const uint64_t kd = s.sent.byType[static_cast<int>(proto::MessageType::Keyframe)].datagrams;
 	j["keyframe_parts"] = { { "datagrams", kd }, { "udp_ip", kd * sessionConfig_.ipHeaderSize },

@@ -39,6 +39,12 @@ struct SenderDaemonConfig {
 	/* Wire format 1 or 2; 0 = 2, or 1 in the secure mode (v2 sealing is not specified yet). */
 	int wireVersion = 0;
 	/*
+	 * v2: learn a shape model of the speaker's keyframes, send it once
+	 * (and again when it stops fitting), and send keyframes as its codes
+	 * once receivers hold it (docs/protocol.md 11.5, 11.10).
+	 */
+	bool shapeModel = false;
+	/*
 	 * The whole texture again this long after a pass (0: never), for late
 	 * joiners without a return path; skipped while a unicast destination
 	 * answers. Its share of a group's link is texture bytes * 8 / this.
