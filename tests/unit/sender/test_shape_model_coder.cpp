@@ -151,3 +151,44 @@ TEST(ShapeModelCoder, NonFinitePointsAreNotLearnedFrom)
 
 } /* namespace */
 } /* namespace facewire::sender */
+
+#include "../protocol/real_keyframes.h"
+
+namespace facewire::sender {
+namespace {
+
+/*
+ * 48 real keyframes of talk_d3: a model that has seen them codes them with
+ * a residual for a point now and then (docs/shape-model.md, in-sample).
+ */
+TEST(ShapeModelCoder, RealKeyframesTheModelHasSeenNeedFewResiduals)
+{
+	ShapeModelCoderConfig cfg;
+	cfg.learnAfter = protocol::testing::kRealKeyframeCount;
+	ShapeModelCoder coder(cfg, 1024);
+	std::vector<common::FeatureVector> frames;
+	for (const auto &k : protocol::testing::kRealKeyframes) {
+		common::FeatureVector f{};
+		for (std::size_t i = 0; i < common::kFeaturePointCount; i++)
+			f[i] = { static_cast<float>(k[1 + 2 * i]), static_cast<float>(k[2 + 2 * i]) };
+		frames.push_back(f);
+	}
+	std::optional<LearnedShapeModel> m;
+	for (const auto &f : frames)
+		if (auto l = coder.observe(f))
+			m = l;
+	ASSERT_TRUE(m);
+	EXPECT_EQ(m->trainingFrames, frames.size());
+	std::size_t points = 0, records = 0;
+	for (std::size_t i = 0; i < frames.size(); i++) {
+		auto r = coder.code(static_cast<uint32_t>(i), frames[i], m->id);
+		ASSERT_TRUE(r.model);
+		points += r.model->residual.size();
+		records += !r.model->residual.empty();
+	}
+	EXPECT_LT(points, 48u);
+	EXPECT_LT(records, 24u);
+}
+
+} /* namespace */
+} /* namespace facewire::sender */
