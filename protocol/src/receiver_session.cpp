@@ -4,12 +4,16 @@
 
 #include <algorithm>
 
+#include "facewire/protocol/shape_model_object.h"
+
 namespace facewire::protocol {
 
 namespace {
 
 /* HEARTBEATs that carry a new token at the handshake pace: all of them lost is rare (0.1% at 10% loss). */
 constexpr unsigned kTokenRepeats = 3;
+/* The current model and the previous one: records in flight across an update still resolve (docs/wire-v2.md 5a). */
+constexpr std::size_t kHeldModels = 2;
 /* Keyframe frames awaiting a verdict; older ones are settled first. */
 constexpr std::size_t kMaxKnownFrames = 256;
 /* Keyframes resolved before the SESSION: a few seconds' worth; older ones are dropped and count as lost. */
@@ -52,13 +56,13 @@ void ReceiverSession::track(uint32_t session, PeerId peer, uint32_t sequence, Se
 	anchorFromBase_ = false;
 	wantIntra_ = false;
 	texture_ = TextureReassembler(config_.limits.maxTextureSize);
-	have_.clear();
-	nackCount_.clear();
-	nackedAt_.clear();
-	anyFragment_ = false;
-	highestFragment_ = 0;
-	lastFragment_ = now;
+	textureRepair_.clear();
+	textureRepair_.last = now;
 	joinedLate_ = true;
+	v2_ = false;
+	v2Flags_ = kFlagLong;
+	/* A new session's models are its own: nothing of the last one's may resolve its records. */
+	clearModels();
 	/* Speak up at once: the sender needs a HEARTBEAT before it repairs anything. */
 	lastHeartbeat_ = SessionTime{ INT64_MIN / 2 };
 }
@@ -75,10 +79,21 @@ void ReceiverSession::retire(uint32_t session)
 std::vector<ReceiverEvent> ReceiverSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, SessionTime now)
 {
 	std::vector<ReceiverEvent> events;
-	auto d = decodeDatagram(bytes, config_.limits);
+	auto d = decodeDatagram(bytes, config_.limits, &directory_);
 	if (!d) {
 		stats_.malformed[static_cast<uint8_t>(d.error()) & 15]++;
 		stats_.malformedTotal++;
+		/*
+		 * A MODEL record of a tag we hold no priors for cannot even be
+		 * read. From the live sender's address while its SESSION names a
+		 * model we lack, that is the model to ask for (at most every
+		 * modelRequestInterval, within its budget: a forger gains nothing).
+		 */
+		if (d.error() == DecodeError::UnknownModel) {
+			stats_.unknownModel++;
+			if (tracking_ && from == senderPeer_ && modelWanted())
+				wantModel_ = true;
+		}
 		stats_.received.add(MessageType{ 0 }, bytes.size(), config_.ipHeaderSize);
 		verdict_ = DatagramVerdict::Malformed;
 		return events;
@@ -86,7 +101,7 @@ std::vector<ReceiverEvent> ReceiverSession::onDatagram(PeerId from, std::span<co
 	const MessageType type = messageType(d->message);
 	stats_.received.add(type, bytes.size(), config_.ipHeaderSize);
 	const bool fromSender = type == MessageType::Session || type == MessageType::BaseTexture ||
-				type == MessageType::Keyframe || type == MessageType::Bye ||
+				type == MessageType::Keyframe || type == MessageType::Bye || type == MessageType::ShapeModel ||
 				(type == MessageType::Heartbeat && std::get<Heartbeat>(d->message).role == PeerRole::Sender);
 	if (!fromSender) {
 		stats_.unexpected++;
@@ -228,9 +243,24 @@ void ReceiverSession::release(Datagram &d, SessionTime now, std::vector<Receiver
 {
 	if (auto *s = std::get_if<SessionParams>(&d.message)) {
 		if (active_) {
-			/* Repeats are identical; a changed SESSION under the same id is refused. */
-			if (!(*s == params_))
+			if (*s == params_)
+				return;
+			/*
+			 * Repeats are identical, but for a model update: the sender
+			 * names its next model (docs/wire-v2.md 5a). Any other change
+			 * under the same id is refused.
+			 */
+			SessionParams update = params_;
+			update.modelId = s->modelId;
+			update.modelSize = s->modelSize;
+			update.modelFragments = s->modelFragments;
+			update.modelCrc = s->modelCrc;
+			if (v2_ && d.header.version == kVersion2 && update == *s) {
+				params_ = update;
+				beginModel(now);
+			} else {
 				stats_.textureErrors++;
+			}
 			return;
 		}
 		if (!sessionWithinLimits(*s)) {
@@ -244,13 +274,14 @@ void ReceiverSession::release(Datagram &d, SessionTime now, std::vector<Receiver
 		}
 		active_ = true;
 		params_ = *s;
+		v2_ = d.header.version == kVersion2;
+		/* What goes back in v2 mirrors the sender's CRC choice: it knows whether the transport checks. */
+		v2Flags_ = kFlagLong | (d.header.flags & kFlagCrc);
 		if (anchorFrame_ && *anchorFrame_ == s->baseFrame)
 			anchorFromBase_ = true;
 		stats_.sessionsStarted++;
-		have_.assign(s->fragmentCount, false);
-		nackCount_.assign(s->fragmentCount, 0);
-		nackedAt_.assign(s->fragmentCount, SessionTime{ INT64_MIN / 2 });
-		lastFragment_ = now;
+		textureRepair_.begin(s->fragmentCount, now);
+		beginModel(now);
 		events.push_back(SessionStarted{ streamId_, params_ });
 		if (!pending_.empty())
 			events.push_back(KeyframesReceived{ std::move(pending_) });
@@ -259,6 +290,10 @@ void ReceiverSession::release(Datagram &d, SessionTime now, std::vector<Receiver
 	}
 	if (auto *f = std::get_if<TextureFragment>(&d.message)) {
 		onFragment(*f, now, events);
+		return;
+	}
+	if (auto *f = std::get_if<ShapeModelFragment>(&d.message)) {
+		onModelFragment(*f, now, events);
 		return;
 	}
 	if (auto *k = std::get_if<KeyframeMessage>(&d.message)) {
@@ -483,18 +518,136 @@ void ReceiverSession::onFragment(const TextureFragment &f, SessionTime now, std:
 		stats_.textureErrors++;
 		/* A bad CRC dropped every fragment: all of them are missing again. */
 		if (r.error() == DecodeError::BadChecksum)
-			std::fill(have_.begin(), have_.end(), false);
+			std::fill(textureRepair_.have.begin(), textureRepair_.have.end(), false);
 		return;
 	}
-	have_[f.index] = true;
-	anyFragment_ = true;
-	highestFragment_ = std::max<uint32_t>(highestFragment_, f.index);
-	lastFragment_ = now;
+	textureRepair_.have[f.index] = true;
+	textureRepair_.any = true;
+	textureRepair_.highest = std::max<uint32_t>(textureRepair_.highest, f.index);
+	textureRepair_.last = now;
 	if (*r == ReassemblyStatus::Complete) {
 		stats_.textureTime = now - started_;
 		auto bytes = texture_.bytes();
 		events.push_back(TextureComplete{ { bytes.begin(), bytes.end() }, now - started_ });
 	}
+}
+
+/* ---- shape models (docs/protocol.md 11.13) ------------------------------ */
+
+void ReceiverSession::Repair::begin(uint16_t fragments, SessionTime now)
+{
+	have.assign(fragments, false);
+	nackCount.assign(fragments, 0);
+	nackedAt.assign(fragments, SessionTime{ INT64_MIN / 2 });
+	highest = 0;
+	any = false;
+	last = now;
+}
+
+void ReceiverSession::clearModels()
+{
+	model_.reset();
+	modelRepair_.clear();
+	modelRefused_ = false;
+	models_.clear();
+	directory_ = {};
+	wantModel_ = false;
+	lastModelRequest_ = SessionTime{ INT64_MIN / 2 };
+	if (config_.models)
+		config_.models->clear();
+}
+
+bool ReceiverSession::hasModel() const
+{
+	if (!active_ || params_.modelId == 0)
+		return false;
+	return std::any_of(models_.begin(), models_.end(), [&](const HeldModel &m) {
+		return m.id == params_.modelId && m.size == params_.modelSize && m.crc == params_.modelCrc;
+	});
+}
+
+/* The SESSION names a model we lack and could take: worth NACKs and REQUESTs. */
+bool ReceiverSession::modelWanted() const
+{
+	return config_.models && v2_ && active_ && params_.modelId != 0 && model_.started() && !modelRefused_ &&
+	       !hasModel();
+}
+
+/* The SESSION (first, or an update) names its model: reassemble it unless it is held already. */
+void ReceiverSession::beginModel(SessionTime now)
+{
+	model_.reset();
+	modelRepair_.clear();
+	modelRefused_ = false;
+	wantModel_ = false;
+	if (!config_.models || !v2_ || params_.modelId == 0 || hasModel())
+		return;
+	if (!model_.begin(params_)) {
+		/* The SESSION's own fields do not add up: no fragment could fit them. */
+		stats_.modelErrors++;
+		modelRefused_ = true;
+		return;
+	}
+	modelRepair_.begin(params_.modelFragments, now);
+}
+
+void ReceiverSession::onModelFragment(const ShapeModelFragment &f, SessionTime now, std::vector<ReceiverEvent> &events)
+{
+	if (!active_) {
+		stats_.noSession++;
+		return;
+	}
+	/* Without a store there is nothing to load into: never asked for, so not an error either. */
+	if (!config_.models || !v2_)
+		return;
+	if (params_.modelId == 0 || f.modelId != params_.modelId) {
+		stats_.modelErrors++;
+		return;
+	}
+	if (!model_.started() || modelRefused_ || hasModel())
+		return;
+	auto r = model_.add(f);
+	if (!r) {
+		stats_.modelErrors++;
+		if (r.error() == DecodeError::BadChecksum)
+			std::fill(modelRepair_.have.begin(), modelRepair_.have.end(), false);
+		return;
+	}
+	modelRepair_.have[f.index] = true;
+	modelRepair_.any = true;
+	modelRepair_.highest = std::max<uint32_t>(modelRepair_.highest, f.index);
+	modelRepair_.last = now;
+	if (*r != ReassemblyStatus::Complete)
+		return;
+
+	/* The CRC matched, so these are the sender's bytes: one that does not decode will not decode again. */
+	auto object = decodeShapeModelObject(model_.bytes());
+	const uint8_t tag = ModelDirectory::tagOf(params_.modelId);
+	model_.reset();
+	if (!object) {
+		stats_.modelErrors++;
+		modelRefused_ = true;
+		return;
+	}
+	/* load() replaces whatever held the tag (an id 4 back): that one is gone from the store. */
+	std::erase_if(models_, [&](const HeldModel &m) { return ModelDirectory::tagOf(m.id) == tag; });
+	directory_.byTag[tag].reset();
+	if (!config_.models->load(tag, *object, params_.quantStep)) {
+		stats_.modelErrors++;
+		modelRefused_ = true;
+		return;
+	}
+	while (models_.size() >= kHeldModels) {
+		directory_.byTag[ModelDirectory::tagOf(models_.front().id)].reset();
+		models_.pop_front();
+	}
+	models_.push_back({ params_.modelId, params_.modelSize, params_.modelCrc });
+	directory_.byTag[tag] = std::move(object->priors);
+	stats_.modelsReceived++;
+	wantModel_ = false;
+	/* Speak up at once: the sender codes MODEL records only for receivers that report the model. */
+	lastHeartbeat_ = SessionTime{ INT64_MIN / 2 };
+	events.push_back(ModelReceived{ params_.modelId, now - started_ });
 }
 
 void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std::vector<ReceiverEvent> &events)
@@ -510,11 +663,16 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 			known_.try_emplace(c.reference, false);
 	}
 
-	auto r = decoder_.decode(m);
+	auto r = decoder_.decode(m, config_.models);
 	if (!r) {
 		if (r.error() == DecodeError::MissingReference) {
 			stats_.missingReference++;
 			wantIntra_ = true;
+		} else if (r.error() == DecodeError::UnknownModel) {
+			/* Read with the priors, but the store lacks the model (or there is none). */
+			stats_.unknownModel++;
+			if (modelWanted())
+				wantModel_ = true;
 		} else {
 			stats_.textureErrors++;
 		}
@@ -602,7 +760,8 @@ Heartbeat ReceiverSession::heartbeat() const
 {
 	Heartbeat h;
 	h.role = PeerRole::Receiver;
-	h.state = (active_ ? kStateHasSession : 0) | (texture_.complete() ? kStateTextureComplete : 0);
+	h.state = (active_ ? kStateHasSession : 0) | (texture_.complete() ? kStateTextureComplete : 0) |
+		  (v2_ && hasModel() ? kStateHasModel : 0);
 	h.fragmentsHeld = texture_.receivedCount();
 	h.lastFrame = rendered_;
 	h.echoSequence = window_.newest();
@@ -613,8 +772,17 @@ Heartbeat ReceiverSession::heartbeat() const
 	return h;
 }
 
-/* Missing fragments worth asking for now, as ranges; exhausted when none has NACKs left. */
-std::optional<Nack> ReceiverSession::dueNack(SessionTime now, bool &exhausted)
+DatagramHeader ReceiverSession::v2Header() const
+{
+	return DatagramHeader{ v2Flags_, streamId_, sequence_, kVersion2 };
+}
+
+/*
+ * Missing fragments of one object (the texture's or the model's) worth
+ * asking for now, as ranges; exhausted when none has NACKs left.
+ */
+std::optional<Nack> ReceiverSession::dueNack(Repair &rep, uint16_t fragments, bool joinedLate, SessionTime now,
+					     bool &exhausted)
 {
 	exhausted = true;
 	/*
@@ -622,22 +790,22 @@ std::optional<Nack> ReceiverSession::dueNack(SessionTime now, bool &exhausted)
 	 * that joined late asks at once for everything it lacks (the sender
 	 * leaves out what its running pass is still going to send).
 	 */
-	const bool lateAndEmpty = !anyFragment_ && (joinedLate_ || now - lastFragment_ >= config_.lateJoinGrace);
-	if (!anyFragment_ && !lateAndEmpty && now - lastFragment_ < config_.textureStall) {
+	const bool lateAndEmpty = !rep.any && (joinedLate || now - rep.last >= config_.lateJoinGrace);
+	if (!rep.any && !lateAndEmpty && now - rep.last < config_.textureStall) {
 		exhausted = false;
 		return std::nullopt;
 	}
-	const bool stalled = lateAndEmpty || now - lastFragment_ >= config_.textureStall;
-	const uint32_t limit = stalled ? params_.fragmentCount : highestFragment_;
+	const bool stalled = lateAndEmpty || now - rep.last >= config_.textureStall;
+	const uint32_t limit = stalled ? fragments : rep.highest;
 	Nack n;
-	n.fragmentCount = params_.fragmentCount;
-	for (uint32_t i = 0; i < params_.fragmentCount; i++) {
-		if (have_[i])
+	n.fragmentCount = fragments;
+	for (uint32_t i = 0; i < fragments && i < rep.have.size(); i++) {
+		if (rep.have[i])
 			continue;
-		if (nackCount_[i] < config_.maxNackRetries)
+		if (rep.nackCount[i] < config_.maxNackRetries)
 			exhausted = false;
-		if (i >= limit || nackCount_[i] >= config_.maxNackRetries ||
-		    now - nackedAt_[i] < config_.nackRetryInterval)
+		if (i >= limit || rep.nackCount[i] >= config_.maxNackRetries ||
+		    now - rep.nackedAt[i] < config_.nackRetryInterval)
 			continue;
 		if (!n.ranges.empty() && n.ranges.back().first + n.ranges.back().length == i) {
 			n.ranges.back().length++;
@@ -646,8 +814,8 @@ std::optional<Nack> ReceiverSession::dueNack(SessionTime now, bool &exhausted)
 				break;
 			n.ranges.push_back({ static_cast<uint16_t>(i), 1 });
 		}
-		nackCount_[i]++;
-		nackedAt_[i] = now;
+		rep.nackCount[i]++;
+		rep.nackedAt[i] = now;
 	}
 	if (n.ranges.empty())
 		return std::nullopt;
@@ -697,7 +865,9 @@ ReceiverPoll ReceiverSession::poll(SessionTime now)
 		return out;
 
 	if (now - lastHeartbeat_ >= heartbeatGap(senderToken_, tokenRepeats_)) {
-		if (send(out, senderPeer_, budget_, streamId_, Message{ heartbeat() })) {
+		/* A v2 stream's HEARTBEAT is v2 (long form): only there can kStateHasModel travel. */
+		const DatagramHeader h = v2_ ? v2Header() : DatagramHeader{ 0, streamId_, sequence_ };
+		if (send(out, senderPeer_, budget_, h, Message{ heartbeat() })) {
 			tokenSent_ = senderToken_ != 0;
 			if (senderToken_ != 0 && tokenRepeats_ > 0)
 				tokenRepeats_--;
@@ -725,21 +895,57 @@ ReceiverPoll ReceiverSession::poll(SessionTime now)
 		wantIntra_ = false;
 	}
 
-	if (!texture_.complete() && now - std::max(lastNack_, lastNackCheck_) >= config_.nackInterval) {
+	const bool wantTexture = !texture_.complete();
+	const bool wantModel = modelWanted();
+	if ((wantTexture || wantModel) && now - std::max(lastNack_, lastNackCheck_) >= config_.nackInterval) {
 		/* Looked now, whether or not anything was due: the next look is nackInterval away. */
 		lastNackCheck_ = now;
+		/* One NACK per look, the texture's first: the picture needs it, the model only saves bytes. */
+		bool nacked = false;
 		bool exhausted = false;
-		if (auto n = dueNack(now, exhausted)) {
-			if (send(out, senderPeer_, budget_, streamId_, Message{ std::move(*n) }))
-				stats_.nacksSent++;
-			lastNack_ = now;
-		} else if (exhausted && now - lastTextureRequest_ >= config_.textureRequestInterval) {
-			if (send(out, senderPeer_, budget_, streamId_, Message{ Request{ kRequestTexture } }))
-				stats_.requestsSent++;
-			lastTextureRequest_ = now;
-			std::fill(nackCount_.begin(), nackCount_.end(), 0);
+		if (wantTexture) {
+			if (auto n = dueNack(textureRepair_, params_.fragmentCount, joinedLate_, now, exhausted)) {
+				if (send(out, senderPeer_, budget_, streamId_, Message{ std::move(*n) }))
+					stats_.nacksSent++;
+				lastNack_ = now;
+				nacked = true;
+			} else if (exhausted && now - lastTextureRequest_ >= config_.textureRequestInterval) {
+				if (send(out, senderPeer_, budget_, streamId_, Message{ Request{ kRequestTexture } }))
+					stats_.requestsSent++;
+				lastTextureRequest_ = now;
+				std::fill(textureRepair_.nackCount.begin(), textureRepair_.nackCount.end(), 0);
+			}
+		}
+		/*
+		 * The model's pass starts behind the SESSION that names it: a late
+		 * joiner waits lateJoinGrace like one that saw the SESSION first.
+		 * Object 1 exists in v2 only, so these go in a v2 long header.
+		 */
+		if (!nacked && wantModel) {
+			exhausted = false;
+			if (auto n = dueNack(modelRepair_, params_.modelFragments, false, now, exhausted)) {
+				n->object = kNackModel;
+				if (send(out, senderPeer_, budget_, v2Header(), Message{ std::move(*n) }))
+					stats_.nacksSent++;
+				lastNack_ = now;
+			} else if (exhausted && now - lastModelRequest_ >= config_.textureRequestInterval) {
+				if (send(out, senderPeer_, budget_, v2Header(), Message{ Request{ kRequestModel } }))
+					stats_.requestsSent++;
+				lastModelRequest_ = now;
+				wantModel_ = false;
+				std::fill(modelRepair_.nackCount.begin(), modelRepair_.nackCount.end(), 0);
+			}
 		}
 	}
+	/* MODEL keyframes we could not resolve: the sender is coding with a model we lack. */
+	if (wantModel_ && wantModel && now - lastModelRequest_ >= config_.modelRequestInterval) {
+		if (send(out, senderPeer_, budget_, v2Header(), Message{ Request{ kRequestModel } }))
+			stats_.requestsSent++;
+		lastModelRequest_ = now;
+		wantModel_ = false;
+	}
+	if (!wantModel)
+		wantModel_ = false;
 	return out;
 }
 
@@ -774,8 +980,10 @@ SessionTime ReceiverSession::nextWakeup() const
 		t = std::min(t, lastSessionRequest_ + config_.sessionRequestInterval);
 	if (active_ && tokenSent_ && wantIntra_)
 		t = std::min(t, lastIntraRequest_ + config_.intraRequestInterval);
-	if (active_ && tokenSent_ && !texture_.complete())
+	if (active_ && tokenSent_ && (!texture_.complete() || modelWanted()))
 		t = std::min(t, std::max(lastNack_, lastNackCheck_) + config_.nackInterval);
+	if (active_ && tokenSent_ && wantModel_ && modelWanted())
+		t = std::min(t, lastModelRequest_ + config_.modelRequestInterval);
 	return t;
 }
 

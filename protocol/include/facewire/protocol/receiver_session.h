@@ -14,6 +14,9 @@
 #include "facewire/protocol/datagram.h"
 #include "facewire/protocol/keyframe_decoder.h"
 #include "facewire/protocol/messages.h"
+#include "facewire/protocol/model_directory.h"
+#include "facewire/protocol/model_reassembler.h"
+#include "facewire/protocol/model_synthesis.h"
 #include "facewire/protocol/path_token.h"
 #include "facewire/protocol/sequence_window.h"
 #include "facewire/protocol/session_clock.h"
@@ -52,6 +55,14 @@ struct ReceiverConfig {
 	/* When every missing fragment ran out of NACKs: REQUEST the texture this often. */
 	SessionTime textureRequestInterval = std::chrono::seconds(5);
 	SessionTime intraRequestInterval = std::chrono::seconds(1);
+	/*
+	 * v2 shape models (docs/protocol.md 11.13). Not owned, and must outlive
+	 * the session; without one the receiver never asks for a model and its
+	 * MODEL records stay UnknownModel.
+	 */
+	ModelStore *models = nullptr;
+	/* A MODEL keyframe of a model the SESSION names but we lack: REQUEST the model at most this often. */
+	SessionTime modelRequestInterval = std::chrono::seconds(1);
 	/* Ended or replaced session ids whose late datagrams are ignored. */
 	std::size_t retiredSessions = 4;
 	std::size_t ipHeaderSize = kUdpIpv4HeaderSize;
@@ -133,7 +144,13 @@ struct ClockReport {
 	uint32_t frame = 0;
 	uint64_t wallMicros = 0;
 };
-using ReceiverEvent = std::variant<SessionStarted, TextureComplete, KeyframesReceived, SessionEnded, ClockReport>;
+/* The shape model the SESSION names is reassembled, checked and in the store: its MODEL records resolve from now on. */
+struct ModelReceived {
+	uint8_t modelId = 0;
+	SessionTime elapsed{ 0 };	/* since the session's first datagram */
+};
+using ReceiverEvent = std::variant<SessionStarted, TextureComplete, KeyframesReceived, SessionEnded, ClockReport,
+				   ModelReceived>;
 
 struct ReceiverStats {
 	TrafficCounters received;
@@ -168,6 +185,10 @@ struct ReceiverStats {
 	uint64_t sessionsRefused = 0;	/* SESSIONs over a limit (pixels, fps) */
 	uint64_t framesOutOfWindow = 0;	/* keyframe datagrams naming frames too far ahead */
 	uint64_t amplificationLimited = 0;	/* datagrams held back by an address's 3x budget */
+	/* v2 shape models (docs/protocol.md 11.13). */
+	uint64_t modelsReceived = 0;	/* objects reassembled, CRC checked, decoded and loaded */
+	uint64_t modelErrors = 0;	/* fragments refused (another model id, inconsistent), bad CRCs, objects that did not decode or load */
+	uint64_t unknownModel = 0;	/* KEYFRAMEs with a MODEL record of a model we do not hold */
 	std::optional<SessionTime> textureTime;	/* first datagram to texture complete */
 };
 
@@ -210,6 +231,8 @@ public:
 	bool senderValidated() const { return tracking_ && budget_.validated(); }
 	const SessionParams &params() const { return params_; }
 	bool textureComplete() const { return texture_.complete(); }
+	/* The shape model the current SESSION names is held (kStateHasModel). */
+	bool hasModel() const;
 	std::size_t heldDatagrams() const { return held_.size(); }
 	/* When the current stream's first datagram came (its tracking began). */
 	SessionTime trackingSince() const { return started_; }
@@ -262,7 +285,25 @@ private:
 		  const Message &m);
 	Heartbeat heartbeat() const;
 	SessionTime heartbeatGap(uint64_t token, unsigned repeats) const;
-	std::optional<Nack> dueNack(SessionTime now, bool &exhausted);
+	/* What NACKs ask for, per object: the texture's fragments and the model's. */
+	struct Repair {
+		std::vector<bool> have;
+		std::vector<uint8_t> nackCount;
+		std::vector<SessionTime> nackedAt;
+		uint32_t highest = 0;
+		bool any = false;
+		SessionTime last{ 0 };	/* the last fragment, or when the object was announced */
+
+		void begin(uint16_t fragments, SessionTime now);
+		void clear() { *this = Repair{}; }
+	};
+	std::optional<Nack> dueNack(Repair &r, uint16_t fragments, bool joinedLate, SessionTime now, bool &exhausted);
+	void onModelFragment(const ShapeModelFragment &f, SessionTime now, std::vector<ReceiverEvent> &events);
+	void beginModel(SessionTime now);
+	void clearModels();
+	bool modelWanted() const;
+	/* A v2 stream's header for what only v2 can carry (model NACKs and REQUESTs, the HEARTBEAT's model bit). */
+	DatagramHeader v2Header() const;
 
 	ReceiverConfig config_;
 	ReceiverStats stats_;
@@ -310,14 +351,28 @@ private:
 	bool wantIntra_ = false;
 
 	TextureReassembler texture_;
-	std::vector<bool> have_;
-	std::vector<uint8_t> nackCount_;
-	std::vector<SessionTime> nackedAt_;
-	uint32_t highestFragment_ = 0;
-	bool anyFragment_ = false;
-	SessionTime lastFragment_{ 0 };
+	Repair textureRepair_;
 	/* Tracking began after the stream's first datagram: the texture pass may be over. */
 	bool joinedLate_ = false;
+
+	/* The stream's SESSION came in a v2 header (with these flags): what may carry the model bits. */
+	bool v2_ = false;
+	uint8_t v2Flags_ = kFlagLong;
+	/* The SESSION's model, as it is reassembled; the models held (oldest first, at most two). */
+	ModelReassembler model_;
+	Repair modelRepair_;
+	/* The SESSION's model decoded, but it is not one the store takes: asking again would bring the same bytes. */
+	bool modelRefused_ = false;
+	struct HeldModel {
+		uint8_t id = 0;
+		uint16_t size = 0;
+		uint32_t crc = 0;
+	};
+	std::deque<HeldModel> models_;
+	ModelDirectory directory_;
+	/* A MODEL keyframe we could not resolve asks for the model (at most every modelRequestInterval). */
+	bool wantModel_ = false;
+	SessionTime lastModelRequest_{ INT64_MIN / 2 };
 
 	uint32_t rendered_ = 0;
 	uint32_t sequence_ = 0;
