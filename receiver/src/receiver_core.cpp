@@ -33,9 +33,22 @@ constexpr auto kMaxDrain = std::chrono::seconds(20);
 
 } /* namespace */
 
+namespace {
+
+/* The session's config, with our store unless the caller brought one. */
+proto::ReceiverConfig withModels(proto::ReceiverConfig config, ShapeModelStore &store)
+{
+	if (!config.models)
+		config.models = &store;
+	return config;
+}
+
+} /* namespace */
+
 ReceiverCore::ReceiverCore(const ReceiverCoreConfig &config, std::vector<std::unique_ptr<FrameSink>> sinks,
 			   CoreClock::time_point start)
-	: config_(config), start_(start), session_(config.session), sinks_(std::move(sinks)),
+	: config_(config), start_(start), models_(std::make_unique<ShapeModelStore>()),
+	  session_(withModels(config.session, *models_)), sinks_(std::move(sinks)),
 	  playout_(PlayoutConfig{}), lastNow_(start), lastStatsAt_(start)
 {
 }
@@ -211,6 +224,10 @@ void ReceiverCore::noteDrops(const proto::ReceiverStats &before, CoreClock::time
 		why = "a message type receivers do not take";
 	} else if (s.textureErrors != before.textureErrors) {
 		why = "inconsistent with the session";
+	} else if (s.modelErrors != before.modelErrors) {
+		why = "a shape model fragment or object the session refused";
+	} else if (s.unknownModel != before.unknownModel) {
+		why = "a MODEL keyframe of a shape model not held (asked for while the SESSION names it)";
 	}
 	if (s.takeovers != before.takeovers)
 		FW_LOG(Proto, info, "session {:08x} is live: it proved itself{}", session_.sessionId(),
@@ -293,6 +310,9 @@ void ReceiverCore::handle(const proto::ReceiverEvent &event, CoreClock::time_poi
 			playout_.onKeyframe(r.frame, now);
 		}
 		maybeCreateReconstructor(now);
+	} else if (const auto *m = std::get_if<proto::ModelReceived>(&event)) {
+		FW_LOG(Proto, info, "shape model {} received after {} ms: MODEL records resolve from now on", m->modelId,
+		       m->elapsed.count() / 1000);
 	} else if (const auto *c = std::get_if<proto::ClockReport>(&event)) {
 		if (!clock_)
 			FW_LOG(Proto, debug, "sender clock: frame {} at {} us", c->frame, c->wallMicros);
@@ -457,6 +477,9 @@ nlohmann::json ReceiverCore::statsJson() const
 					: nlohmann::json(nullptr);
 	j["nacks_sent"] = s.nacksSent;
 	j["requests_sent"] = s.requestsSent;
+	j["models_received"] = s.modelsReceived;
+	j["model_errors"] = s.modelErrors;
+	j["unknown_model"] = s.unknownModel;
 	j["secure_open_errors"] = openErrors_;
 	j["sink_errors"] = sinkErrors_;
 	j["jitter_buffer_depth"] = session_.heldDatagrams();

@@ -21,6 +21,7 @@
 #include "facewire/receiver/frame_sink.h"
 #include "facewire/receiver/playout.h"
 #include "facewire/receiver/reconstructor.h"
+#include "facewire/receiver/shape_model_store.h"
 
 namespace facewire::receiver {
 
@@ -106,6 +107,8 @@ private:
 
 	ReceiverCoreConfig config_;
 	CoreClock::time_point start_;
+	/* The session's shape models (unless the config brings its own); on the heap, so a moved core keeps the session's pointer valid. */
+	std::unique_ptr<ShapeModelStore> models_;
 	protocol::ReceiverSession session_;
 	std::vector<std::unique_ptr<FrameSink>> sinks_;
 	cv::Size sinkSize_;
