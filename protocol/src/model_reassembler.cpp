@@ -22,8 +22,9 @@ Result<ReassemblyStatus, DecodeError> ModelReassembler::begin(const SessionParam
 
 	if (s.modelSize > kMaxModelSize)
 		return unexpected(DecodeError::TooLarge);
-	/* A fragment carries at most kMaxModelFragmentPayload: a larger cut could never arrive. */
-	if (s.modelId == 0 || s.modelSize == 0 || s.fragmentSize == 0 || s.fragmentSize > kMaxModelFragmentPayload ||
+	/* A fragment carries at most kMaxModelFragmentPayload: a longer piece could never arrive. */
+	if (s.modelId == 0 || s.modelSize == 0 || s.fragmentSize == 0 ||
+	    std::min(s.fragmentSize, s.modelSize) > kMaxModelFragmentPayload ||
 	    (uint32_t{ s.modelSize } + s.fragmentSize - 1) / s.fragmentSize != s.modelFragments)
 		return unexpected(DecodeError::BadValue);
 

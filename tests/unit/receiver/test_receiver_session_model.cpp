@@ -223,6 +223,12 @@ KeyframeRecord modelRecord(uint32_t frame, uint8_t id, int32_t tx, int32_t ty, i
 	return r;
 }
 
+/* The whole object as one fragment (a fragment size at least its size). */
+void feedWhole(Bench &b, const std::vector<uint8_t> &model)
+{
+	b.feed(Message{ ShapeModelFragment{ 1, 0, 1, model } }, 1ms);
+}
+
 } /* namespace */
 
 TEST(ReceiverSessionModel, FragmentsOutOfOrderOneLostNackedWithObjectOne)
@@ -466,4 +472,37 @@ TEST(ReceiverSessionModel, AnUpdateKeepsThePreviousModel)
 	b.feed(Message{ *k }, 40ms, &dir);
 	ASSERT_EQ(b.frames.size(), 1u);
 	EXPECT_EQ(b.frames.back().coords, handCoords(100, 80, 1));
+}
+
+TEST(ReceiverSessionModel, AFragmentSizeNoShapeModelCanCarryIsRefused)
+{
+	Bench b;
+	const auto model = modelBytes();
+	SessionParams p = params(1, model);
+	/* 1179 bytes a piece: more than a SHAPE_MODEL fragment holds (1178), for a 669-byte model one piece of 669. */
+	p.fragmentSize = kMaxFragmentPayload;
+	p.fragmentCount = 1;
+	p.modelFragments = 1;
+	b.feed(Message{ p }, 0ms);
+	EXPECT_EQ(b.rx->stats().modelErrors, 0u);
+	feedWhole(b, model);
+	EXPECT_EQ(b.models, std::vector<uint8_t>{ 1 });
+
+	ShapeModelObject big = handModel();
+	for (int k = 0; k < 4; k++) {
+		big.modes.push_back(big.modes[0]);
+		big.coefficientSteps.push_back(1);
+		big.sd.push_back(0);
+		big.priors.coefficients.emplace_back();
+	}
+	const auto bigBytes = modelBytes(big);
+	ASSERT_GT(bigBytes.size(), kMaxModelFragmentPayload);
+	Bench c(kSession + 7);
+	p = params(1, bigBytes);
+	p.fragmentSize = kMaxFragmentPayload;
+	p.fragmentCount = 1;
+	p.modelFragments = static_cast<uint16_t>((bigBytes.size() + kMaxFragmentPayload - 1) / kMaxFragmentPayload);
+	c.feed(Message{ p }, 0ms);
+	EXPECT_EQ(c.rx->stats().modelErrors, 1u);
+	EXPECT_EQ(c.rx->stats().sessionsStarted, 1u);
 }
