@@ -398,6 +398,28 @@ TEST(Daemons, KeyframesSharingDatagramsAllArrive)
 	}
 }
 
+TEST(Daemons, ShapeModelKeyframesAllArrive)
+{
+	REQUIRE_CLIP();
+	const int port = freePort();
+	const std::string addr = "udp://127.0.0.1:" + std::to_string(port);
+	const fs::path txStats = scratch() / "shape-tx.json";
+	/* 15 s: the first model after 32 keyframes, then MODEL records once the receiver reports holding it. */
+	const PairRun r = runPair("shape", addr, addr, {}, { "--frames", "450", "--shape-model", "--stats-json", txStats.string() });
+	ASSERT_EQ(r.senderCode, 0);
+	ASSERT_EQ(r.receiverCode, 0);
+	const json tx = readJson(txStats);
+	ASSERT_TRUE(tx.contains("shape_model")) << tx.dump();
+	EXPECT_GE(tx["shape_model"]["models_set"].get<int>(), 1);
+	EXPECT_GT(tx["shape_model"]["model_records"].get<int>(), 0);
+	EXPECT_GE(r.rxStats["models_received"].get<int>(), 1);
+	EXPECT_EQ(r.rxStats["model_errors"].get<int>(), 0);
+	EXPECT_EQ(r.rxStats["unknown_model"].get<int>(), 0);
+	EXPECT_EQ(r.rxStats["keyframes"]["received"].get<int>(), tx["keyframes"].get<int>());
+	EXPECT_EQ(r.rxStats["keyframes"]["lost"].get<int>(), 0);
+	EXPECT_EQ(static_cast<int>(r.out.frames.size()), tx["frames"].get<int>());
+}
+
 TEST(Daemons, SixteenKbitLinkTextureInSecondsKeyframesKeepFlowing)
 {
 	REQUIRE_CLIP();
