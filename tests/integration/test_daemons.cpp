@@ -394,7 +394,14 @@ TEST(Daemons, KeyframesSharingDatagramsAllArrive)
 		EXPECT_EQ(r.rxStats["frames"]["skipped"].get<int>(), 0);
 		/* Keyframes 2-5 frames (67-167 ms) apart, held up to 300 ms: two or three to a datagram. */
 		EXPECT_LT(tx["sent"]["keyframe"]["datagrams"].get<int>(), keyframes * 6 / 10) << tx.dump();
-		EXPECT_LE(tx["max_keyframe_delay_ms"].get<double>(), 300.0 + 20.0 * timingSlack());
+		/*
+		 * How long the longest keyframe was held is a wall-clock figure (the
+		 * poll timer's lateness under load is in it: 322 ms once on a busy
+		 * 2-core machine): reported, not judged. The hold itself is bounded
+		 * by SessionLink.KeyframesShareDatagramsWithinMaxDelay on a
+		 * simulated clock.
+		 */
+		RecordProperty("max_keyframe_delay_ms", std::to_string(tx["max_keyframe_delay_ms"].get<double>()));
 	}
 }
 
