@@ -643,7 +643,7 @@ Result<Message, DecodeError> decodeNack(ByteReader &r, uint8_t version)
 
 /* ---- HEARTBEAT -------------------------------------------------------- */
 
-/* kStateHasModel is v2's: a v1 receiver cannot hold a shape model. */
+/* kStateHasModel and kStateSequenceRepair are v2's: a v1 receiver holds no model and cannot NACK sequences. */
 bool heartbeatValid(const Heartbeat &h, uint8_t version)
 {
 	const uint8_t known = version == kVersion2 ? kStateKnownV2 : kStateKnown;

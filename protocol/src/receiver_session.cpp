@@ -18,6 +18,10 @@ constexpr std::size_t kHeldModels = 2;
 constexpr std::size_t kMaxKnownFrames = 256;
 /* Keyframes resolved before the SESSION: a few seconds' worth; older ones are dropped and count as lost. */
 constexpr std::size_t kMaxPendingKeyframes = 64;
+/* Sequence numbers NACKed at once; a longer gap (an outage) is left to the intra request. */
+constexpr std::size_t kMaxLostSequences = 64;
+/* KEYFRAMEs waiting for a repaired reference. */
+constexpr std::size_t kMaxAwaiting = 16;
 
 int32_t distance(uint32_t from, uint32_t to) { return static_cast<int32_t>(to - from); }
 
@@ -51,6 +55,9 @@ void ReceiverSession::track(uint32_t session, PeerId peer, uint32_t sequence, Se
 	decoder_.reset();
 	pending_.clear();
 	known_.clear();
+	newestNamed_.reset();
+	lostSequences_.clear();
+	awaiting_.clear();
 	firstFrame_.reset();
 	anchorFrame_.reset();
 	anchorFromBase_ = false;
@@ -183,7 +190,8 @@ std::vector<ReceiverEvent> ReceiverSession::onDatagram(PeerId from, std::span<co
 
 	const int32_t ahead = distance(nextRelease_, sequence);
 	if (ahead < 0) {
-		/* Its gap was given up on: deliver it now, out of order. */
+		/* Its gap was given up on: deliver it now, out of order (and ask for it no more). */
+		std::erase_if(lostSequences_, [&](const LostSequence &l) { return l.sequence == sequence; });
 		release(*d, now, events);
 		return events;
 	}
@@ -196,8 +204,10 @@ std::vector<ReceiverEvent> ReceiverSession::onDatagram(PeerId from, std::span<co
 	if (config_.reorderHold.count() == 0 || held_.size() >= config_.reorderCapacity) {
 		/* No waiting (or no room): give up on the gap before it. */
 		flushHeld(now, events, true);
-		if (distance(nextRelease_, sequence) >= 0)
+		if (distance(nextRelease_, sequence) >= 0) {
+			gaveUp(nextRelease_, sequence, now);
 			nextRelease_ = sequence + 1;
+		}
 		release(*d, now, events);
 		return events;
 	}
@@ -232,6 +242,7 @@ void ReceiverSession::flushHeld(SessionTime now, std::vector<ReceiverEvent> &eve
 		while (!held_.empty() && distance(held_.front().sequence, upTo) >= 0) {
 			Held h = std::move(held_.front());
 			held_.erase(held_.begin());
+			gaveUp(nextRelease_, h.sequence, now);
 			nextRelease_ = h.sequence + 1;
 			release(h.datagram, now, events);
 		}
@@ -658,16 +669,32 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 		firstFrame_ = oldest;
 	for (const CodedKeyframe &c : m.records) {
 		if (c.frame >= *firstFrame_ && !decoder_.find(c.frame))
-			known_.try_emplace(c.frame, false);
-		if (c.coding == KeyframeCoding::Predictive && c.reference >= *firstFrame_ && !decoder_.find(c.reference))
-			known_.try_emplace(c.reference, false);
+			known_.try_emplace(c.frame, Known{ false, now });
+		if ((c.coding == KeyframeCoding::Predictive || c.coding == KeyframeCoding::ModelPredictive) &&
+		    c.reference >= *firstFrame_ && !decoder_.find(c.reference))
+			known_.try_emplace(c.reference, Known{ false, now });
 	}
 
+	/* A datagram all older than one seen before: a repair (or very late); what it resolves came back. */
+	const bool behind = newestNamed_ && m.records.front().frame < *newestNamed_;
+	if (!newestNamed_ || m.records.front().frame > *newestNamed_)
+		newestNamed_ = m.records.front().frame;
 	auto r = decoder_.decode(m, config_.models);
 	if (!r) {
 		if (r.error() == DecodeError::MissingReference) {
 			stats_.missingReference++;
-			wantIntra_ = true;
+			if (repairingSequences() && !lostSequences_.empty()) {
+				/* The reference may be in a datagram we asked for: try again when something resolves. */
+				if (awaiting_.empty())
+					awaitingSince_ = now;
+				awaiting_.push_back(m);
+				if (awaiting_.size() > kMaxAwaiting) {
+					awaiting_.pop_front();
+					wantIntra_ = true;
+				}
+			} else {
+				wantIntra_ = true;
+			}
 		} else if (r.error() == DecodeError::UnknownModel) {
 			/* Read with the priors, but the store lacks the model (or there is none). */
 			stats_.unknownModel++;
@@ -677,45 +704,146 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 			stats_.textureErrors++;
 		}
 	} else {
-		for (const KeyframeRecord &k : *r) {
-			stats_.keyframesReceived++;
-			/*
-			 * The base frame's record comes again and again, late: it says
-			 * little of where the stream is, so it anchors only an empty
-			 * window, and the first other record re-anchors it freely.
-			 */
-			const bool base = active_ && k.frame == params_.baseFrame;
-			if (!anchorFrame_ || (anchorFromBase_ && !base)) {
-				anchorFrame_ = k.frame;
-				anchorAt_ = now;
-				anchorFromBase_ = base;
-			}
-			if (k.frame != m.records.front().frame)
-				stats_.keyframesRecovered++;
-			auto it = known_.find(k.frame);
-			if (it != known_.end())
-				it->second = true;
-		}
-		if (!r->empty()) {
-			if (active_) {
-				events.push_back(KeyframesReceived{ std::move(*r) });
-			} else {
-				pending_.insert(pending_.end(), r->begin(), r->end());
-				if (pending_.size() > kMaxPendingKeyframes) {
-					const auto excess = pending_.size() - kMaxPendingKeyframes;
-					stats_.keyframesLost += excess;
-					pending_.erase(pending_.begin(), pending_.begin() + static_cast<std::ptrdiff_t>(excess));
+		const bool resolved = !r->empty();
+		accept(m, std::move(*r), behind, now, events);
+		/* What waited for a reference may resolve now, and what waited behind it in turn. */
+		for (bool progress = resolved; progress && !awaiting_.empty();) {
+			progress = false;
+			for (auto it = awaiting_.begin(); it != awaiting_.end();) {
+				auto again = decoder_.decode(*it, config_.models);
+				if (!again && again.error() == DecodeError::MissingReference) {
+					++it;
+					continue;
 				}
+				if (again && !again->empty()) {
+					progress = true;
+					accept(*it, std::move(*again), false, now, events);
+				}
+				it = awaiting_.erase(it);
 			}
 		}
+		if (awaiting_.empty())
+			awaitingSince_ = now;
+		/*
+		 * Nothing we know of is missing: the numbers already asked for were
+		 * answered, or were not keyframes (a repair comes in a datagram of
+		 * its own, so their own numbers never come).
+		 */
+		if (awaiting_.empty() && std::none_of(known_.begin(), known_.end(), [&](const auto &k) {
+			    return !k.second.resolved && !decoder_.find(k.first);
+		    }))
+			std::erase_if(lostSequences_, [](const LostSequence &l) { return l.nacks > 0; });
 	}
 
-	/* Frames older than every record of this datagram can no longer come by redundancy. */
-	while (!known_.empty() && (known_.begin()->first < oldest || known_.size() > kMaxKnownFrames)) {
-		if (!known_.begin()->second && !decoder_.find(known_.begin()->first))
+	/*
+	 * Frames older than every record of this datagram can no longer come by
+	 * redundancy; a repair may still bring them within sequenceRepairWait.
+	 */
+	const bool repairing = repairingSequences();
+	for (auto it = known_.begin(); it != known_.end() && (it->first < oldest || known_.size() > kMaxKnownFrames);) {
+		const bool settled = it->second.resolved || decoder_.find(it->first);
+		if (!settled && repairing && known_.size() <= kMaxKnownFrames && now - it->second.since < config_.sequenceRepairWait) {
+			++it;
+			continue;
+		}
+		if (!settled)
 			stats_.keyframesLost++;
-		known_.erase(known_.begin());
+		it = known_.erase(it);
 	}
+}
+
+void ReceiverSession::accept(const KeyframeMessage &m, std::vector<KeyframeRecord> records, bool repaired,
+			     SessionTime now, std::vector<ReceiverEvent> &events)
+{
+	for (const KeyframeRecord &k : records) {
+		stats_.keyframesReceived++;
+		/*
+		 * The base frame's record comes again and again, late: it says
+		 * little of where the stream is, so it anchors only an empty
+		 * window, and the first other record re-anchors it freely.
+		 */
+		const bool base = active_ && k.frame == params_.baseFrame;
+		if (!anchorFrame_ || (anchorFromBase_ && !base)) {
+			anchorFrame_ = k.frame;
+			anchorAt_ = now;
+			anchorFromBase_ = base;
+		}
+		if (k.frame != m.records.front().frame)
+			stats_.keyframesRecovered++;
+		if (repaired && !base)
+			stats_.keyframesRepaired++;
+		auto it = known_.find(k.frame);
+		if (it != known_.end())
+			it->second.resolved = true;
+	}
+	if (records.empty())
+		return;
+	if (active_) {
+		events.push_back(KeyframesReceived{ std::move(records) });
+		return;
+	}
+	pending_.insert(pending_.end(), records.begin(), records.end());
+	if (pending_.size() > kMaxPendingKeyframes) {
+		const auto excess = pending_.size() - kMaxPendingKeyframes;
+		stats_.keyframesLost += excess;
+		pending_.erase(pending_.begin(), pending_.begin() + static_cast<std::ptrdiff_t>(excess));
+	}
+}
+
+/* ---- sequence repair (docs/protocol.md 11.15) ---------------------------- */
+
+bool ReceiverSession::repairingSequences() const
+{
+	return config_.sequenceRepair && config_.returnPath && tracking_ && active_ && v2_ && tokenSent_;
+}
+
+void ReceiverSession::gaveUp(uint32_t from, uint32_t to, SessionTime now)
+{
+	(void)now;
+	const int32_t gap = distance(from, to);
+	if (gap <= 0 || !repairingSequences() || static_cast<std::size_t>(gap) > kMaxLostSequences)
+		return;
+	for (uint32_t s = from; s != to; s++)
+		lostSequences_.push_back({ s, 0, SessionTime{ INT64_MIN / 2 } });
+	while (lostSequences_.size() > kMaxLostSequences)
+		lostSequences_.pop_front();
+}
+
+/* The lost numbers due a NACK, as offsets from the oldest of them; those out of NACKs are dropped. */
+std::optional<Nack> ReceiverSession::dueSequenceNack(SessionTime now)
+{
+	std::erase_if(lostSequences_, [&](const LostSequence &l) {
+		return l.nacks >= config_.maxSequenceNacks && now - l.nackedAt >= config_.sequenceNackRetry;
+	});
+	if (now - lastSequenceNack_ < config_.sequenceNackInterval)
+		return std::nullopt;
+	std::optional<uint32_t> base;
+	Nack n{ 0, {}, kNackSequence };
+	for (LostSequence &l : lostSequences_) {
+		if (l.nacks >= config_.maxSequenceNacks || now - l.nackedAt < config_.sequenceNackRetry)
+			continue;
+		if (!base)
+			base = l.sequence;
+		const int32_t offset = distance(*base, l.sequence);
+		if (offset < 0 || offset > 0xffff)
+			continue;
+		if (!n.ranges.empty() && n.ranges.back().first + n.ranges.back().length == offset) {
+			n.ranges.back().length++;
+		} else if (n.ranges.empty() || offset > n.ranges.back().first + n.ranges.back().length) {
+			if (n.ranges.size() == kMaxNackRanges)
+				break;
+			n.ranges.push_back({ static_cast<uint16_t>(offset), 1 });
+		} else {
+			continue;
+		}
+		l.nacks++;
+		l.nackedAt = now;
+		stats_.sequenceNacks++;
+	}
+	if (!base || n.ranges.empty())
+		return std::nullopt;
+	n.fragmentCount = static_cast<uint16_t>(*base & kShortFieldMask);
+	return n;
 }
 
 /* ---- return path -------------------------------------------------------- */
@@ -761,7 +889,8 @@ Heartbeat ReceiverSession::heartbeat() const
 	Heartbeat h;
 	h.role = PeerRole::Receiver;
 	h.state = (active_ ? kStateHasSession : 0) | (texture_.complete() ? kStateTextureComplete : 0) |
-		  (v2_ && hasModel() ? kStateHasModel : 0);
+		  (v2_ && hasModel() ? kStateHasModel : 0) |
+		  (v2_ && config_.sequenceRepair && config_.returnPath ? kStateSequenceRepair : 0);
 	h.fragmentsHeld = texture_.receivedCount();
 	h.lastFrame = rendered_;
 	h.echoSequence = window_.newest();
@@ -826,6 +955,13 @@ ReceiverPoll ReceiverSession::poll(SessionTime now)
 {
 	ReceiverPoll out;
 	flushHeld(now, out.events, false);
+	/* A reference that no repair brought: the chain waits for an intra record instead. */
+	if (!awaiting_.empty() && (now - awaitingSince_ >= config_.sequenceRepairWait || !repairingSequences() ||
+				   lostSequences_.empty())) {
+		stats_.sequenceRepairsAbandoned += awaiting_.size();
+		awaiting_.clear();
+		wantIntra_ = true;
+	}
 	maybeTakeOver(now, out.events);
 	if (!config_.returnPath)
 		return out;
@@ -888,6 +1024,13 @@ ReceiverPoll ReceiverSession::poll(SessionTime now)
 	if (!active_ || !tokenSent_)
 		return out;
 
+	if (repairingSequences()) {
+		if (auto n = dueSequenceNack(now)) {
+			if (send(out, senderPeer_, budget_, v2Header(), Message{ std::move(*n) }))
+				stats_.nacksSent++;
+			lastSequenceNack_ = now;
+		}
+	}
 	if (wantIntra_ && now - lastIntraRequest_ >= config_.intraRequestInterval) {
 		if (send(out, senderPeer_, budget_, streamId_, Message{ Request{ kRequestIntra } }))
 			stats_.requestsSent++;
@@ -980,6 +1123,11 @@ SessionTime ReceiverSession::nextWakeup() const
 		t = std::min(t, lastSessionRequest_ + config_.sessionRequestInterval);
 	if (active_ && tokenSent_ && wantIntra_)
 		t = std::min(t, lastIntraRequest_ + config_.intraRequestInterval);
+	if (!awaiting_.empty())
+		t = std::min(t, awaitingSince_ + config_.sequenceRepairWait);
+	if (repairingSequences())
+		for (const LostSequence &l : lostSequences_)
+			t = std::min(t, std::max(l.nackedAt + config_.sequenceNackRetry, lastSequenceNack_ + config_.sequenceNackInterval));
 	if (active_ && tokenSent_ && (!texture_.complete() || modelWanted()))
 		t = std::min(t, std::max(lastNack_, lastNackCheck_) + config_.nackInterval);
 	if (active_ && tokenSent_ && wantModel_ && modelWanted())

@@ -323,6 +323,7 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 			sendHeldKeyframes(out, now, Lane::Priority);
 	}
 	while (config_.maxDelay.count() == 0 && !keyframes_.empty()) {
+		const uint32_t keyframeSequence = sequence_;
 		const SendVerdict v = trySend(out, Message{ keyframes_.front().message }, std::nullopt, Lane::Priority, now);
 		if (v == SendVerdict::EncodeFailed) {
 			keyframes_.pop_front();
@@ -333,6 +334,7 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		const std::size_t size = out.back().bytes.size();
 		/* The encoder's message: the new record first, then the redundancy. */
 		countParts(out.back().bytes, { keyframes_.front().message.records.front() });
+		rememberKeyframes(keyframeSequence, { keyframes_.front().message.records.front() });
 		lastKeyframeSize_ = std::max(lastKeyframeSize_, size);
 		keyframesSized_++;
 		meanKeyframeSize_ += (double(size) - meanKeyframeSize_) / double(std::min<uint64_t>(keyframesSized_, 64));
@@ -340,6 +342,9 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		stats_.keyframesSent++;
 		keyframes_.pop_front();
 	}
+
+	/* Keyframes a peer lost: behind the stream's new ones, ahead of everything else. */
+	sendSequenceRepairs(out, now);
 
 	/*
 	 * Challenge replies: our token for the peer's address, and its own
@@ -494,6 +499,7 @@ void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime no
 					redundant.push_back(r);
 		std::size_t take = fresh.size();
 		SendVerdict v = SendVerdict::EncodeFailed;
+		const uint32_t keyframeSequence = sequence_;
 		while (take > 0) {
 			KeyframeMessage m{ params_.pointCount, {} };
 			/* The oldest `take` held (the front of the queue) and the redundancy: fewer of it first, then fewer held. */
@@ -520,6 +526,7 @@ void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime no
 		keyframesSized_++;
 		meanKeyframeSize_ += (double(size) - meanKeyframeSize_) / double(std::min<uint64_t>(keyframesSized_, 64));
 		std::vector<CodedKeyframe> group(fresh.end() - static_cast<std::ptrdiff_t>(take), fresh.end());
+		rememberKeyframes(keyframeSequence, group);
 		sentGroups_.push_front(std::move(group));
 		while (sentGroups_.size() > kMaxRecords)
 			sentGroups_.pop_back();
@@ -563,6 +570,96 @@ void SenderSession::countParts(std::span<const uint8_t> sent, std::vector<CodedK
 	k.fixed += fixed;
 	k.newRecords += alone - overhead - fixed;
 	k.redundant += sent.size() - alone;
+}
+
+/* ---- sequence repair (docs/protocol.md 11.15) ---------------------------- */
+
+void SenderSession::rememberKeyframes(uint32_t sequence, std::vector<CodedKeyframe> records)
+{
+	if (config_.repairHistory == 0 || config_.wireVersion != kVersion2)
+		return;
+	sentKeyframes_.push_back({ sequence, std::move(records), {} });
+	while (sentKeyframes_.size() > config_.repairHistory)
+		sentKeyframes_.pop_front();
+}
+
+void SenderSession::queueSequenceRepair(PeerId id, Peer &p, uint32_t sequence)
+{
+	auto it = std::find_if(sentKeyframes_.begin(), sentKeyframes_.end(),
+			       [&](const SentKeyframes &k) { return k.sequence == sequence; });
+	if (it == sentKeyframes_.end()) {
+		/* Not a KEYFRAME datagram (texture, SESSION, a heartbeat), or one too old to keep. */
+		stats_.sequenceRepairsUnknown++;
+		return;
+	}
+	if (std::find(p.sequenceRepairQueue.begin(), p.sequenceRepairQueue.end(), sequence) != p.sequenceRepairQueue.end())
+		return;
+	uint8_t &times = it->repairs[id];
+	if (times >= config_.maxSequenceRepairs) {
+		stats_.sequenceRepairsCapped++;
+		return;
+	}
+	times++;
+	p.sequenceRepairQueue.push_back(sequence);
+}
+
+/*
+ * Each peer's asked-for records in as few datagrams as fit, newest first as
+ * every KEYFRAME is (the receiver resolves the oldest first, so a repaired
+ * reference serves the record after it in the same datagram).
+ */
+void SenderSession::sendSequenceRepairs(std::vector<Outgoing> &out, SessionTime now)
+{
+	for (auto &[id, p] : peers_) {
+		std::vector<CodedKeyframe> records;
+		std::size_t taken = 0;
+		for (const uint32_t sequence : p.sequenceRepairQueue) {
+			auto it = std::find_if(sentKeyframes_.begin(), sentKeyframes_.end(),
+					       [&](const SentKeyframes &k) { return k.sequence == sequence; });
+			if (it != sentKeyframes_.end()) {
+				if (records.size() + it->records.size() > kMaxRecords)
+					break;
+				records.insert(records.end(), it->records.begin(), it->records.end());
+			}
+			taken++;
+		}
+		if (records.empty()) {
+			p.sequenceRepairQueue.erase(p.sequenceRepairQueue.begin(),
+						    p.sequenceRepairQueue.begin() + static_cast<std::ptrdiff_t>(taken));
+			continue;
+		}
+		std::sort(records.begin(), records.end(),
+			  [](const CodedKeyframe &a, const CodedKeyframe &b) { return a.frame > b.frame; });
+		records.erase(std::unique(records.begin(), records.end(),
+					  [](const CodedKeyframe &a, const CodedKeyframe &b) { return a.frame == b.frame; }),
+			      records.end());
+		SendVerdict v = trySend(out, Message{ KeyframeMessage{ params_.pointCount, records } }, id, Lane::Priority, now);
+		std::size_t sent = v == SendVerdict::Sent ? records.size() : 0;
+		if (v == SendVerdict::Sent)
+			countParts(out.back().bytes, {});
+		/* Too big together (intra records), or coded with priors since replaced: one by one, and what fails is gone. */
+		for (std::size_t i = 0; v == SendVerdict::EncodeFailed && i < records.size(); i++) {
+			const SendVerdict one = trySend(out, Message{ KeyframeMessage{ params_.pointCount, { records[i] } } }, id,
+							Lane::Priority, now);
+			if (one == SendVerdict::Sent) {
+				countParts(out.back().bytes, {});
+				stats_.sequenceRepairs++;
+				sent++;
+			} else if (one != SendVerdict::EncodeFailed) {
+				/* The link is full: the whole request waits (what went goes again, within its cap). */
+				v = one;
+			}
+		}
+		if (v == SendVerdict::Sent)
+			stats_.sequenceRepairs++;
+		stats_.sequenceRepairRecords += sent;
+		if (v == SendVerdict::EncodeFailed)
+			v = SendVerdict::Sent;
+		if (v != SendVerdict::Sent)
+			break;
+		p.sequenceRepairQueue.erase(p.sequenceRepairQueue.begin(),
+					    p.sequenceRepairQueue.begin() + static_cast<std::ptrdiff_t>(taken));
+	}
 }
 
 std::vector<Outgoing> SenderSession::stop(SessionTime now, ByeReason reason)
@@ -617,7 +714,8 @@ SessionTime SenderSession::nextWakeup() const
 	if (model_ && !modelPassIndex_)
 		t = std::min(t, std::max(nextModelPass_, lastPoll_));
 	for (const auto &[id, p] : peers_) {
-		pending = pending || !p.repairQueue.empty() || !p.modelRepairQueue.empty() || p.wantSession;
+		pending = pending || !p.repairQueue.empty() || !p.modelRepairQueue.empty() || p.wantSession ||
+			  !p.sequenceRepairQueue.empty();
 		/* Its gap, or the rate or its share if that is what held it back. */
 		if (p.wantChallengeReply) {
 			SessionTime w = p.lastChallengeReply + replyGap(p);
@@ -754,12 +852,13 @@ void SenderSession::adaptRedundancy(SessionTime now)
 {
 	if (!config_.adaptiveRedundancy)
 		return;
-	bool any = false, anyTexture = false;
+	bool any = false, anyTexture = false, allRepair = config_.repairHistory > 0 && config_.wireVersion == kVersion2;
 	double worst = 0;
 	for (const auto &[id, peer] : peers_)
 		if (peer.handshaken && peer.measured) {
 			any = true;
 			anyTexture = anyTexture || peer.hasTexture;
+			allRepair = allRepair && peer.repairsSequences;
 			worst = std::max(worst, peer.loss);
 		}
 	stats_.reportedLoss = worst;
@@ -792,11 +891,14 @@ void SenderSession::adaptRedundancy(SessionTime now)
 		return;
 	}
 	/*
-	 * Never below 2: with one record a single loss breaks the predictive
-	 * chain until an intra keyframe comes, a visible hold; two records make
-	 * single losses free for a fraction of the cost of three.
+	 * Below 2 only where every reporting peer repairs by NACK: with one
+	 * record a loss breaks the predictive chain, until an intra keyframe
+	 * comes (a visible hold of up to a second) or, repaired, for a round
+	 * trip more than the copy in the next datagram would have taken. Two
+	 * records make single losses free for a fraction of the cost of three.
 	 */
-	const unsigned target = !any || worst >= kLowLoss ? most : std::min(2u, most);
+	const unsigned low = allRepair ? 1u : 2u;
+	const unsigned target = !any || worst >= kLowLoss ? most : std::min(low, most);
 	const unsigned current = encoder_.redundancy();
 	if (target >= current) {
 		lowLossSince_ = kNever;
@@ -1118,8 +1220,10 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 			p->challenge = h->challenge;
 		}
 		/* Loss reports count only from peers that proved themselves. */
-		if (p->handshaken)
+		if (p->handshaken) {
+			p->repairsSequences = (h->state & kStateSequenceRepair) != 0;
 			onLossReport(from, *p, *h, now);
+		}
 		/*
 		 * Its model bit speaks of the model its SESSION names: of ours only
 		 * once it has seen our first SESSION that names it.
@@ -1175,7 +1279,15 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 				queueModelRepair(*p, static_cast<uint16_t>(i), now);
 		return;
 	}
-	/* Sequence NACKs (v2), and model NACKs of another model, name nothing this sender repairs. */
+	if (n.object == kNackSequence && config_.repairHistory > 0 && config_.wireVersion == kVersion2) {
+		/* The base's low 16 bits, taken as the nearest number at or before what we sent last. */
+		const uint32_t base = extend16(n.fragmentCount, sequence_ - 0x8000u);
+		for (const NackRange &r : n.ranges)
+			for (uint32_t i = r.first; i < uint32_t{ r.first } + r.length; i++)
+				queueSequenceRepair(from, *p, base + i);
+		return;
+	}
+	/* Model NACKs of another model, and sequence NACKs to a sender that keeps none, name nothing this sender repairs. */
 	if (n.object != kNackTexture || n.fragmentCount != texture_->fragmentCount()) {
 		stats_.wrongSession++;
 		return;

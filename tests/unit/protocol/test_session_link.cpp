@@ -106,8 +106,11 @@ struct Link {
 	{
 		for (auto &o : sender.poll(now)) {
 			sentLog.emplace_back(now, o.bytes.size());
-			if (auto d = decodeDatagram(o.bytes))
+			if (auto d = decodeDatagram(o.bytes)) {
 				newestSent = d->header.sequence;
+				if (!o.to && std::holds_alternative<KeyframeMessage>(d->message))
+					keyframeSequences.push_back(d->header.sequence);
+			}
 			if (!o.to || *o.to == receiverId)
 				if (receiverOn)
 					downPipe.send(std::move(o.bytes), now);
@@ -186,6 +189,7 @@ struct Link {
 	int byes = 0;
 	std::vector<std::pair<SessionTime, std::size_t>> sentLog;
 	uint32_t newestSent = 0;
+	std::vector<uint32_t> keyframeSequences;	/* the stream's KEYFRAME datagrams (short ones: their low 16 bits) */
 	PeerId receiverId = kReceiver;	/* its address, as the sender knows it */
 };
 
@@ -443,13 +447,28 @@ TEST(SessionLink, ClockReportsReachTheReceiver)
 
 TEST(SessionLink, RedundancyFollowsTheReportedLoss)
 {
-	/* Clean link: after the hold, two records per datagram. */
+	/* Clean link, a receiver that NACKs lost sequence numbers: after the hold, one record per datagram. */
 	Link clean(senderConfig(0xada0), {}, {}, {}, 21);
 	ASSERT_TRUE(clean.sender.start(baseParams(), makeTexture(3000, 22), 0us).ok());
 	EXPECT_EQ(clean.sender.stats().redundancy, 3u);
 	clean.run(0us, 8s);
-	EXPECT_EQ(clean.sender.stats().redundancy, 2u);
+	EXPECT_EQ(clean.sender.stats().redundancy, 1u);
 	EXPECT_LT(clean.sender.stats().reportedLoss, 0.02);
+
+	/* The same with a receiver that does not repair: two, never one once it has the texture. */
+	ReceiverConfig noRepair;
+	noRepair.sequenceRepair = false;
+	Link two(senderConfig(0xada4), noRepair, {}, {}, 21);
+	ASSERT_TRUE(two.sender.start(baseParams(), makeTexture(3000, 22), 0us).ok());
+	two.run(0us, 8s);
+	EXPECT_EQ(two.sender.stats().redundancy, 2u);
+	/* ... and a sender that keeps nothing to repair from: two as well. */
+	SenderConfig keepsNothing = senderConfig(0xada5);
+	keepsNothing.repairHistory = 0;
+	Link two2(keepsNothing, {}, {}, {}, 21);
+	ASSERT_TRUE(two2.sender.start(baseParams(), makeTexture(3000, 22), 0us).ok());
+	two2.run(0us, 8s);
+	EXPECT_EQ(two2.sender.stats().redundancy, 2u);
 
 	/* Then the link turns lossy: redundancy goes back up at the next reports, and little is lost for good. */
 	clean.downPipe.imp_ = { 0.10, 0, 0ms };
@@ -462,7 +481,7 @@ TEST(SessionLink, RedundancyFollowsTheReportedLoss)
 	/* Start-up: one record per datagram while the receiver still lacks the texture, then two. */
 	SenderConfig slow = senderConfig(0xada3);
 	slow.maxKbps = 24;
-	Link startup(slow, {}, {}, {}, 31);
+	Link startup(slow, noRepair, {}, {}, 31);
 	ASSERT_TRUE(startup.sender.start(baseParams(), makeTexture(6000, 32), 0us).ok());
 	bool singleBeforeTexture = false;
 	for (SessionTime t = 0us; t < 12s; t += 1ms) {
@@ -1178,4 +1197,146 @@ TEST(SessionLinkV2, ADatagramFarAheadDoesNotLeaveTheStreamBehind)
 		EXPECT_EQ(link.receiver.stats().tooOld, 0u);
 		EXPECT_GE(link.receiver.stats().tooFar, 1u);
 	}
+}
+
+/* ---- sequence repair (docs/protocol.md 11.15) ---------------------------- */
+
+namespace {
+
+/* Every keyframe pushed arrived bit-exact, but those of the last 6 frames (in flight). */
+std::size_t missingKeyframes(const Link &link)
+{
+	std::size_t missing = 0;
+	for (const auto &[frame, rec] : link.pushed) {
+		auto it = link.records.find(frame);
+		if (it == link.records.end()) {
+			missing += frame + 6 < link.nextFrame ? 1 : 0;
+			continue;
+		}
+		EXPECT_EQ(it->second, rec) << "frame " << frame;
+	}
+	return missing;
+}
+
+} /* namespace */
+
+/*
+ * 1% loss each way: too little to raise redundancy, so the sender sends
+ * one record per datagram, and each keyframe lost on the way comes back
+ * on a NACK of its sequence number. Failed before there was a repair:
+ * the predictive chain broke at every loss until an intra keyframe.
+ */
+TEST(SessionLinkV2, OneRecordPerDatagramAndLostKeyframesComeBackOnNack)
+{
+	Link link(senderConfig(0x5e01), {}, { 0.01, 0, 0ms }, { 0.01, 0, 0ms }, 41);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 42), 0us).ok());
+	link.run(0us, 60s);
+	EXPECT_EQ(link.sender.stats().redundancy, 1u);
+	EXPECT_EQ(missingKeyframes(link), 0u);
+	EXPECT_EQ(link.receiver.stats().keyframesLost, 0u);
+	EXPECT_GT(link.receiver.stats().sequenceNacks, 0u);
+	EXPECT_GT(link.receiver.stats().keyframesRepaired, 0u);
+	EXPECT_GT(link.sender.stats().sequenceRepairs, 0u);
+	EXPECT_EQ(link.receiver.stats().sequenceRepairsAbandoned, 0u);
+	/* Fewer records went than at two per datagram: the copies are gone but for repairs. */
+
+}
+
+/*
+ * One record per datagram, pinned, through 10% loss down and up, reordering
+ * and duplicates: repairs alone bring every keyframe (a repair or its NACK
+ * lost is asked for again).
+ */
+TEST(SessionLinkV2, RepairsAloneCarryTenPercentLoss)
+{
+	SenderConfig sc = senderConfig(0x5e02);
+	sc.redundancy = 1;
+	sc.adaptiveRedundancy = false;
+	Link link(sc, {}, { 0.10, 0.02, 10ms }, { 0.10, 0, 0ms }, 43);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 44), 0us).ok());
+	link.run(0us, 40s);
+	EXPECT_EQ(missingKeyframes(link), 0u);
+	EXPECT_EQ(link.receiver.stats().keyframesLost, 0u);
+	EXPECT_GT(link.receiver.stats().keyframesRepaired, 30u);
+
+	/* A number is NACKed again only while nothing answered it: not three times for each. */
+	EXPECT_LT(link.sender.stats().sequenceRepairs, link.receiver.stats().keyframesRepaired * 2);
+}
+
+/* Without the receiver's NACKs a pinned single record loses keyframes: the test above measures something. */
+TEST(SessionLinkV2, WithoutRepairsOneRecordLosesKeyframes)
+{
+	SenderConfig sc = senderConfig(0x5e03);
+	sc.redundancy = 1;
+	sc.adaptiveRedundancy = false;
+	ReceiverConfig rc;
+	rc.sequenceRepair = false;
+	Link link(sc, rc, { 0.10, 0.02, 10ms }, { 0.10, 0, 0ms }, 43);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 44), 0us).ok());
+	link.run(0us, 40s);
+	EXPECT_GT(missingKeyframes(link), 10u);
+	EXPECT_EQ(link.sender.stats().sequenceRepairs, 0u);
+}
+
+/*
+ * What a sequence NACK can make the sender do: resend the records of its
+ * own recent KEYFRAME datagrams, to a handshaken peer, a few times each.
+ */
+TEST(SessionLinkV2, SequenceNacksAreBoundedAndOnlyForHandshakenPeers)
+{
+	Link link(senderConfig(0x5e04), {}, {}, {}, 45);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 46), 0us).ok());
+	link.run(0us, 4s);
+	ASSERT_GE(link.sender.stats().handshakenPeers, 1u);
+	ASSERT_GE(link.keyframeSequences.size(), 10u);
+	const uint32_t session = 0x5e04;
+	auto nack = [&](PeerId from, uint32_t base, std::vector<NackRange> ranges, SessionTime now) {
+		auto bytes = encodeDatagram(DatagramHeader{ kFlagLong, session, 1000, kVersion2 },
+					    Message{ Nack{ static_cast<uint16_t>(base & 0xffff), std::move(ranges), kNackSequence } });
+		ASSERT_TRUE(bytes.ok());
+		link.sender.onDatagram(from, *bytes, now);
+	};
+	auto repairsTo = [&](PeerId to, SessionTime now, std::size_t &records) {
+		std::size_t datagrams = 0;
+		for (auto &o : link.sender.poll(now)) {
+			auto d = decodeDatagram(o.bytes);
+			if (o.to == to && d && std::holds_alternative<KeyframeMessage>(d->message)) {
+				datagrams++;
+				records += std::get<KeyframeMessage>(d->message).records.size();
+			}
+		}
+		return datagrams;
+	};
+	/* A stranger: refused, nothing sent. */
+	const uint64_t refused = link.sender.stats().refused;
+	nack(77, link.keyframeSequences[5], { { 0, 1 } }, 4s);
+	std::size_t records = 0;
+	EXPECT_EQ(repairsTo(77, 4s, records), 0u);
+	EXPECT_EQ(link.sender.stats().refused, refused + 1);
+
+	/* The receiver, for one keyframe datagram and the 9 after it (not all keyframes): one datagram back. */
+	const uint32_t first = link.keyframeSequences[link.keyframeSequences.size() - 6];
+	const uint64_t unknown = link.sender.stats().sequenceRepairsUnknown;
+	nack(kReceiver, first, { { 0, 10 } }, 4s);
+	records = 0;
+	EXPECT_EQ(repairsTo(kReceiver, 4s, records), 1u);
+	EXPECT_GE(records, 1u);
+	EXPECT_LE(records, kMaxRecords);
+	EXPECT_GT(link.sender.stats().sequenceRepairsUnknown, unknown);
+	/* Asked again while queued: once. Five times each at most, however often it asks. */
+	for (int i = 0; i < 3; i++)
+		nack(kReceiver, first, { { 0, 1 } }, 4s);
+	records = 0;
+	EXPECT_EQ(repairsTo(kReceiver, 4s, records), 1u);
+	std::size_t again = 0;
+	for (int i = 0; i < 6; i++) {
+		nack(kReceiver, first, { { 0, 1 } }, 4s);
+		again += repairsTo(kReceiver, 4s, records);
+	}
+	EXPECT_EQ(again, 3u);
+	EXPECT_EQ(link.sender.stats().sequenceRepairsCapped, 3u);
+	/* A datagram long gone from the history (or never sent) is nothing to repair. */
+	nack(kReceiver, link.keyframeSequences.front() - 40000, { { 0, 3 } }, 4s + 2ms);
+	records = 0;
+	EXPECT_EQ(repairsTo(kReceiver, 4s + 2ms, records), 0u);
 }

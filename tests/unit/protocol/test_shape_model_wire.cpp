@@ -480,9 +480,13 @@ TEST(ShapeModelWire, HeartbeatModelBitIsV2Only)
 			  b[1] = 0x03;
 			  return b;
 		  }()));
-	/* Bit 3 and up stay reserved in v2; a sender's HEARTBEAT has no state. */
+	/* Bit 3 (sequence repair) is v2's too; bit 4 and up stay reserved; a sender's HEARTBEAT has no state. */
 	std::vector<uint8_t> d = golden;
 	d[kHeaderSize + 1] = 0x0f;
+	ASSERT_TRUE(decodeDatagram(d).ok());
+	EXPECT_EQ(std::get<Heartbeat>(decodeDatagram(d)->message).state, kStateKnownV2);
+	EXPECT_EQ(decodeError(v1Datagram(6, { d.begin() + kHeaderSize, d.end() })), DecodeError::BadValue);
+	d[kHeaderSize + 1] = 0x1f;
 	EXPECT_EQ(decodeError(d), DecodeError::BadValue);
 	Heartbeat s;
 	s.role = PeerRole::Sender;

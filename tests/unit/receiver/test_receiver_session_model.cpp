@@ -272,7 +272,7 @@ TEST(ReceiverSessionModel, FragmentsOutOfOrderOneLostNackedWithObjectOne)
 	const Sent &hb = b.sent.back();
 	ASSERT_TRUE(std::holds_alternative<Heartbeat>(hb.d.message));
 	EXPECT_EQ(hb.d.header.version, kVersion2);
-	EXPECT_EQ(std::get<Heartbeat>(hb.d.message).state, kStateHasSession | kStateTextureComplete | kStateHasModel);
+	EXPECT_EQ(std::get<Heartbeat>(hb.d.message).state, kStateHasSession | kStateTextureComplete | kStateHasModel | kStateSequenceRepair);
 	/* Nothing more is asked for. */
 	b.run(260ms, 3s);
 	EXPECT_EQ(b.sentOf<Nack>().size(), 1u);

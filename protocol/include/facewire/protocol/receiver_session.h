@@ -50,6 +50,20 @@ struct ReceiverConfig {
 	SessionTime nackInterval = std::chrono::milliseconds(100);
 	SessionTime nackRetryInterval = std::chrono::milliseconds(400);
 	unsigned maxNackRetries = 6;
+	/*
+	 * v2 sequence repair (docs/protocol.md 11.15): the sequence numbers a
+	 * gap was given up on are NACKed (object kNackSequence), HEARTBEATs say
+	 * so (kStateSequenceRepair), and a KEYFRAME whose reference is missing
+	 * waits up to sequenceRepairWait for the repair before an intra one is
+	 * asked for. Each number is NACKed at most maxSequenceNacks times,
+	 * sequenceNackRetry apart; NACK datagrams of sequences go at most every
+	 * sequenceNackInterval.
+	 */
+	bool sequenceRepair = true;
+	SessionTime sequenceNackInterval = std::chrono::milliseconds(20);
+	SessionTime sequenceNackRetry = std::chrono::milliseconds(200);
+	unsigned maxSequenceNacks = 5;
+	SessionTime sequenceRepairWait = std::chrono::seconds(1);
 	/* No fragment for this long: the fragments after the highest one seen count as missing. */
 	SessionTime textureStall = std::chrono::milliseconds(1500);
 	/* When every missing fragment ran out of NACKs: REQUEST the texture this often. */
@@ -172,7 +186,10 @@ struct ReceiverStats {
 	uint64_t keyframesRecovered = 0;	/* resolved from a redundant (not the newest) record */
 	uint64_t keyframesLost = 0;		/* known frame numbers that never resolved */
 	uint64_t missingReference = 0;
+	uint64_t keyframesRepaired = 0;		/* resolved from a KEYFRAME all older than one before it: a sequence repair (or a late datagram) */
 	uint64_t sequenceLost = 0;
+	uint64_t sequenceNacks = 0;		/* sequence numbers NACKed (each time) */
+	uint64_t sequenceRepairsAbandoned = 0;	/* KEYFRAMEs that waited sequenceRepairWait in vain */
 	uint64_t nacksSent = 0;
 	uint64_t requestsSent = 0;
 	/* Threats (docs/protocol.md): each refusal counted where it happens. */
@@ -278,6 +295,14 @@ private:
 	void drain(SessionTime now, std::vector<ReceiverEvent> &events);
 	void flushHeld(SessionTime now, std::vector<ReceiverEvent> &events, bool all);
 	void onKeyframe(const KeyframeMessage &m, SessionTime now, std::vector<ReceiverEvent> &events);
+	/* Resolved records of m: counted, anchored, marked known, delivered (or kept until the SESSION). */
+	void accept(const KeyframeMessage &m, std::vector<KeyframeRecord> records, bool repaired, SessionTime now,
+		    std::vector<ReceiverEvent> &events);
+	/* Sequence repair: on, and the sender will serve us (it has our token, the stream is v2). */
+	bool repairingSequences() const;
+	/* The numbers [from, to) were given up on. */
+	void gaveUp(uint32_t from, uint32_t to, SessionTime now);
+	std::optional<Nack> dueSequenceNack(SessionTime now);
 	void onFragment(const TextureFragment &f, SessionTime now, std::vector<ReceiverEvent> &events);
 	/* The one place a datagram leaves: to `peer`, within `budget` until it is validated. */
 	bool send(ReceiverPoll &out, PeerId peer, AmplificationBudget &budget, uint32_t session, const Message &m);
@@ -342,7 +367,23 @@ private:
 
 	KeyframeDecoder decoder_;
 	std::vector<KeyframeRecord> pending_;	/* resolved before the SESSION */
-	std::map<uint32_t, bool> known_;	/* keyframe frame -> resolved, not yet final */
+	struct Known {
+		bool resolved = false;
+		SessionTime since{ 0 };	/* first named */
+	};
+	std::map<uint32_t, Known> known_;	/* keyframe frames, not yet final */
+	/* Sequence numbers given up on, oldest first, NACKed until they come or run out of NACKs. */
+	struct LostSequence {
+		uint32_t sequence = 0;
+		uint8_t nacks = 0;
+		SessionTime nackedAt{ INT64_MIN / 2 };
+	};
+	std::deque<LostSequence> lostSequences_;
+	std::optional<uint32_t> newestNamed_;	/* the newest frame a KEYFRAME's newest record named */
+	SessionTime lastSequenceNack_{ INT64_MIN / 2 };
+	/* KEYFRAMEs whose reference a repair may still bring, oldest first, and when the first came. */
+	std::deque<KeyframeMessage> awaiting_;
+	SessionTime awaitingSince_{ 0 };
 	std::optional<uint32_t> firstFrame_;
 	/* The frame window's anchor: the session's first record (the base frame's only until another comes), and when. */
 	std::optional<uint32_t> anchorFrame_;

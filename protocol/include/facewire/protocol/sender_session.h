@@ -103,6 +103,18 @@ struct SenderConfig {
 	SessionTime repairWindow = std::chrono::seconds(10);
 	/* A HEARTBEAT proves the peer sees the stream when it echoes one of our last this many sequences. */
 	uint32_t handshakeEchoWindow = 1u << 16;
+	/*
+	 * v2 sequence repair (docs/protocol.md 11.15): the new records of the
+	 * last this many KEYFRAME datagrams to the stream destination are kept,
+	 * and sent again to a handshaken peer that NACKs their sequence numbers
+	 * (object kNackSequence), at most maxSequenceRepairs times per datagram
+	 * and peer. While every reporting peer says it NACKs sequences
+	 * (HEARTBEAT kStateSequenceRepair) and loss is low, adaptive redundancy
+	 * sends one record per datagram instead of two. 0: none kept, the
+	 * NACKs are ignored, and redundancy never goes below 2 for them.
+	 */
+	std::size_t repairHistory = 64;
+	unsigned maxSequenceRepairs = 5;
 	/* Keyframe datagrams waiting for the rate limit; older ones are dropped beyond it. */
 	std::size_t keyframeQueue = 8;
 	/*
@@ -158,6 +170,10 @@ struct SenderStats {
 	uint64_t repairsSent = 0;	/* fragments sent to a peer on NACK or REQUEST */
 	uint64_t repairsCapped = 0;	/* fragments not sent again: maxRepairsPerFragment reached */
 	uint64_t repairsInPass = 0;	/* asked for, but the running stream pass is still to send them */
+	uint64_t sequenceRepairs = 0;	/* KEYFRAME datagrams sent to a peer on a sequence NACK */
+	uint64_t sequenceRepairRecords = 0;	/* records in them */
+	uint64_t sequenceRepairsCapped = 0;	/* sequences not repaired again: maxSequenceRepairs reached */
+	uint64_t sequenceRepairsUnknown = 0;	/* sequences NACKed that name no KEYFRAME datagram still kept */
 	uint64_t modelsSet = 0;		/* shape models the session named (setModel) */
 	uint64_t modelPasses = 0;	/* complete passes of the current model to the stream destination */
 	uint64_t modelRepairsSent = 0;	/* model fragments sent to a peer on NACK or REQUEST */
@@ -284,6 +300,9 @@ private:
 		std::vector<uint8_t> modelRepairs;
 		std::vector<bool> modelQueued;
 		std::deque<uint16_t> modelRepairQueue;
+		/* Its HEARTBEATs say it NACKs lost sequence numbers; the KEYFRAME datagrams it asked for. */
+		bool repairsSequences = false;
+		std::deque<uint32_t> sequenceRepairQueue;
 		/* Loss from its HEARTBEATs: the counters of the last one, and a smoothed fraction. */
 		bool reported = false;
 		bool measured = false;	/* two reports: one interval's loss is known */
@@ -368,6 +387,16 @@ private:
 		SessionTime pushed;
 	};
 	std::deque<QueuedKeyframe> keyframes_;
+	/* The new records of the last repairHistory KEYFRAME datagrams, by sequence, oldest first. */
+	struct SentKeyframes {
+		uint32_t sequence;
+		std::vector<CodedKeyframe> records;
+		std::map<PeerId, uint8_t> repairs;	/* times sent again to each peer */
+	};
+	std::deque<SentKeyframes> sentKeyframes_;
+	void rememberKeyframes(uint32_t sequence, std::vector<CodedKeyframe> records);
+	void queueSequenceRepair(PeerId id, Peer &p, uint32_t sequence);
+	void sendSequenceRepairs(std::vector<Outgoing> &out, SessionTime now);
 	/* maxDelay > 0: the new records of the last datagrams sent, newest first (the next one's redundancy). */
 	std::deque<std::vector<CodedKeyframe>> sentGroups_;
 	SessionTime lastPoll_{ 0 };

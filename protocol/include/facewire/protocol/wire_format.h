@@ -161,8 +161,14 @@ inline constexpr uint8_t kStateHasSession = 0x01;
 inline constexpr uint8_t kStateTextureComplete = 0x02;
 /* v2: holds the shape model the SESSION names (a v1 HEARTBEAT with it is BadValue). */
 inline constexpr uint8_t kStateHasModel = 0x04;
+/*
+ * v2: NACKs the sequence numbers it misses (NACK object kNackSequence), so
+ * a keyframe lost on the way comes again on request: the sender may drop
+ * the redundant copies (docs/protocol.md 11.15).
+ */
+inline constexpr uint8_t kStateSequenceRepair = 0x08;
 inline constexpr uint8_t kStateKnown = kStateHasSession | kStateTextureComplete;
-inline constexpr uint8_t kStateKnownV2 = kStateKnown | kStateHasModel;
+inline constexpr uint8_t kStateKnownV2 = kStateKnown | kStateHasModel | kStateSequenceRepair;
 
 /* REQUEST body: what (bit set below), reserved (0). */
 inline constexpr std::size_t kRequestBodySize = 2;
