@@ -467,8 +467,10 @@ nlohmann::json ReceiverCore::statsJson() const
 	j["reordered"] = s.reordered;
 	j["stale_session"] = s.staleSession;
 	j["unknown_tag"] = s.unknownTag;
-	j["keyframes"] = { { "received", s.keyframesReceived }, { "repaired", s.keyframesRecovered },
-			   { "lost", s.keyframesLost } };
+	j["keyframes"] = { { "received", s.keyframesReceived }, { "recovered", s.keyframesRecovered },
+			   { "repaired", s.keyframesRepaired }, { "lost", s.keyframesLost },
+			   { "missing_reference", s.missingReference } };
+	j["sequence_repair"] = { { "nacked", s.sequenceNacks }, { "abandoned", s.sequenceRepairsAbandoned } };
 	j["frames"] = { { "rendered", framesRendered_ }, { "reconstructed", reconstructed_ },
 			{ "interpolated", framesInterpolated_ }, { "held", framesHeld_ },
 			{ "without_texture", framesNoTexture_ }, { "skipped", playout_.skipped() },
@@ -537,10 +539,10 @@ void ReceiverCore::logStatsLine(CoreClock::time_point now)
 			      latencyWindowMs_.percentile(0.9))
 		: std::string("latency unmeasured");
 	const uint64_t refused = s.wrongAddress + s.sessionsRefused + s.framesOutOfWindow + texturesRefused_ + s.notFresh;
-	FW_LOG(Net, info, "stats: in {}; out {}; keyframes {} (repaired {}, lost {}); frames {:.1f}/s, "
+	FW_LOG(Net, info, "stats: in {}; out {}; keyframes {} (recovered {}, repaired {}, lost {}); frames {:.1f}/s, "
 			   "reconstructed {:.1f}/s (held {}, no texture {}); jitter buffer {}; {}; malformed {}; refused {}",
 	       proto::formatTrafficRates(s.received, lastIn_, secs), proto::formatTrafficRates(s.sent, lastOut_, secs),
-	       s.keyframesReceived, s.keyframesRecovered, s.keyframesLost, fps, reconFps, framesHeld_,
+	       s.keyframesReceived, s.keyframesRecovered, s.keyframesRepaired, s.keyframesLost, fps, reconFps, framesHeld_,
 	       framesNoTexture_, session_.heldDatagrams(), latency, s.malformedTotal + openErrors_, refused);
 	lastIn_ = s.received;
 	lastOut_ = s.sent;

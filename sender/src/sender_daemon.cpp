@@ -607,6 +607,8 @@ void SenderDaemon::writeStats()
 			   { "handshaken_peers", s.handshakenPeers } };
 	j["repairs_sent"] = s.repairsSent;
 	j["repairs_capped"] = s.repairsCapped;
+	j["sequence_repairs"] = { { "datagrams", s.sequenceRepairs }, { "records", s.sequenceRepairRecords },
+				  { "capped", s.sequenceRepairsCapped }, { "unknown", s.sequenceRepairsUnknown } };
 	j["keyframes_dropped"] = s.keyframesDropped;
 	j["texture_passes"] = s.texturePasses;
 	j["texture_repeats_skipped"] = s.textureRepeatsSkipped;
