@@ -22,6 +22,8 @@ constexpr std::size_t kMaxPendingKeyframes = 64;
 constexpr std::size_t kMaxLostSequences = 64;
 /* KEYFRAMEs waiting for a repaired reference. */
 constexpr std::size_t kMaxAwaiting = 16;
+/* Frames remembered as delivered: well beyond what a repair (64 datagrams back) can reach. */
+constexpr std::size_t kMaxDelivered = 1024;
 
 int32_t distance(uint32_t from, uint32_t to) { return static_cast<int32_t>(to - from); }
 
@@ -56,6 +58,7 @@ void ReceiverSession::track(uint32_t session, PeerId peer, uint32_t sequence, Se
 	pending_.clear();
 	known_.clear();
 	newestNamed_.reset();
+	delivered_.clear();
 	lostSequences_.clear();
 	awaiting_.clear();
 	firstFrame_.reset();
@@ -706,6 +709,17 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 	} else {
 		const bool resolved = !r->empty();
 		accept(m, std::move(*r), behind, now, events);
+		/* Some of it resolved, some waits for a reference a repair may bring (found in review). */
+		auto partial = [&](const KeyframeMessage &k) {
+			return std::any_of(k.records.begin(), k.records.end(), [&](const CodedKeyframe &c) {
+				return c.frame >= *firstFrame_ && !decoder_.find(c.frame) && !delivered_.count(c.frame);
+			});
+		};
+		if (partial(m) && repairingSequences() && !lostSequences_.empty() && awaiting_.size() < kMaxAwaiting) {
+			if (awaiting_.empty())
+				awaitingSince_ = now;
+			awaiting_.push_back(m);
+		}
 		/* What waited for a reference may resolve now, and what waited behind it in turn. */
 		for (bool progress = resolved; progress && !awaiting_.empty();) {
 			progress = false;
@@ -715,9 +729,15 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 					++it;
 					continue;
 				}
-				if (again && !again->empty()) {
+				/*
+				 * Progress is what was delivered: a record older than the
+				 * decoder's history resolves at every try and leaves it again.
+				 */
+				if (again && !again->empty() && accept(*it, std::move(*again), false, now, events) > 0)
 					progress = true;
-					accept(*it, std::move(*again), false, now, events);
+				if (again && partial(*it)) {
+					++it;
+					continue;
 				}
 				it = awaiting_.erase(it);
 			}
@@ -752,9 +772,22 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 	}
 }
 
-void ReceiverSession::accept(const KeyframeMessage &m, std::vector<KeyframeRecord> records, bool repaired,
-			     SessionTime now, std::vector<ReceiverEvent> &events)
+std::size_t ReceiverSession::accept(const KeyframeMessage &m, std::vector<KeyframeRecord> records, bool repaired,
+				    SessionTime now, std::vector<ReceiverEvent> &events)
 {
+	/* Each frame once per session; only the base frame's record may come again (for the texture's sake). */
+	std::erase_if(records, [&](const KeyframeRecord &k) {
+		if (active_ && k.frame == params_.baseFrame)
+			return false;
+		if (delivered_.count(k.frame)) {
+			stats_.duplicates++;
+			return true;
+		}
+		delivered_.insert(k.frame);
+		return false;
+	});
+	while (delivered_.size() > kMaxDelivered)
+		delivered_.erase(delivered_.begin());
 	for (const KeyframeRecord &k : records) {
 		stats_.keyframesReceived++;
 		/*
@@ -776,11 +809,15 @@ void ReceiverSession::accept(const KeyframeMessage &m, std::vector<KeyframeRecor
 		if (it != known_.end())
 			it->second.resolved = true;
 	}
+	/* The base frame's record does not count: it resolves again whenever it comes. */
+	const std::size_t delivered = static_cast<std::size_t>(std::count_if(records.begin(), records.end(), [&](const KeyframeRecord &k) {
+		return !(active_ && k.frame == params_.baseFrame);
+	}));
 	if (records.empty())
-		return;
+		return 0;
 	if (active_) {
 		events.push_back(KeyframesReceived{ std::move(records) });
-		return;
+		return delivered;
 	}
 	pending_.insert(pending_.end(), records.begin(), records.end());
 	if (pending_.size() > kMaxPendingKeyframes) {
@@ -788,6 +825,7 @@ void ReceiverSession::accept(const KeyframeMessage &m, std::vector<KeyframeRecor
 		stats_.keyframesLost += excess;
 		pending_.erase(pending_.begin(), pending_.begin() + static_cast<std::ptrdiff_t>(excess));
 	}
+	return delivered;
 }
 
 /* ---- sequence repair (docs/protocol.md 11.15) ---------------------------- */

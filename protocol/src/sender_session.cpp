@@ -583,18 +583,12 @@ void SenderSession::rememberKeyframes(uint32_t sequence, std::vector<CodedKeyfra
 		sentKeyframes_.pop_front();
 }
 
-void SenderSession::queueSequenceRepair(PeerId id, Peer &p, uint32_t sequence)
+void SenderSession::queueSequenceRepair(PeerId id, Peer &p, SentKeyframes &kept)
 {
-	auto it = std::find_if(sentKeyframes_.begin(), sentKeyframes_.end(),
-			       [&](const SentKeyframes &k) { return k.sequence == sequence; });
-	if (it == sentKeyframes_.end()) {
-		/* Not a KEYFRAME datagram (texture, SESSION, a heartbeat), or one too old to keep. */
-		stats_.sequenceRepairsUnknown++;
-		return;
-	}
+	const uint32_t sequence = kept.sequence;
 	if (std::find(p.sequenceRepairQueue.begin(), p.sequenceRepairQueue.end(), sequence) != p.sequenceRepairQueue.end())
 		return;
-	uint8_t &times = it->repairs[id];
+	uint8_t &times = kept.repairs[id];
 	if (times >= config_.maxSequenceRepairs) {
 		stats_.sequenceRepairsCapped++;
 		return;
@@ -603,62 +597,89 @@ void SenderSession::queueSequenceRepair(PeerId id, Peer &p, uint32_t sequence)
 	p.sequenceRepairQueue.push_back(sequence);
 }
 
+const SenderSession::SentKeyframes *SenderSession::keptKeyframes(uint32_t sequence) const
+{
+	auto it = std::find_if(sentKeyframes_.begin(), sentKeyframes_.end(),
+			       [&](const SentKeyframes &k) { return k.sequence == sequence; });
+	return it == sentKeyframes_.end() ? nullptr : &*it;
+}
+
 /*
  * Each peer's asked-for records in as few datagrams as fit, newest first as
  * every KEYFRAME is (the receiver resolves the oldest first, so a repaired
- * reference serves the record after it in the same datagram).
+ * reference serves the record after it in the same datagram). A queue entry
+ * leaves once its records went: nothing goes twice for one request (a
+ * review found that a thin link's rate limit, stopping a datagram's records
+ * midway, had them sent again and again).
  */
 void SenderSession::sendSequenceRepairs(std::vector<Outgoing> &out, SessionTime now)
 {
 	for (auto &[id, p] : peers_) {
-		std::vector<CodedKeyframe> records;
-		std::size_t taken = 0;
-		for (const uint32_t sequence : p.sequenceRepairQueue) {
-			auto it = std::find_if(sentKeyframes_.begin(), sentKeyframes_.end(),
-					       [&](const SentKeyframes &k) { return k.sequence == sequence; });
-			if (it != sentKeyframes_.end()) {
-				if (records.size() + it->records.size() > kMaxRecords)
+		while (!p.sequenceRepairQueue.empty()) {
+			/* The records of the first `entries` queued datagrams (of the front one, those not sent yet). */
+			auto recordsOf = [&](std::size_t entries) {
+				std::vector<CodedKeyframe> records;
+				for (std::size_t e = 0; e < entries; e++)
+					if (const SentKeyframes *k = keptKeyframes(p.sequenceRepairQueue[e])) {
+						/* Of the front entry, the oldest `done` went one by one already. */
+						std::vector<CodedKeyframe> its = k->records;
+						std::sort(its.begin(), its.end(),
+							  [](const CodedKeyframe &a, const CodedKeyframe &b) { return a.frame < b.frame; });
+						const std::size_t skip = e == 0 ? std::min<std::size_t>(p.sequenceRepairDone, its.size()) : 0;
+						records.insert(records.end(), its.begin() + static_cast<std::ptrdiff_t>(skip), its.end());
+					}
+				std::sort(records.begin(), records.end(),
+					  [](const CodedKeyframe &a, const CodedKeyframe &b) { return a.frame > b.frame; });
+				records.erase(std::unique(records.begin(), records.end(),
+							  [](const CodedKeyframe &a, const CodedKeyframe &b) { return a.frame == b.frame; }),
+					      records.end());
+				return records;
+			};
+			std::size_t entries = 0;
+			for (std::size_t n = 1; n <= std::min<std::size_t>(p.sequenceRepairQueue.size(), kMaxRecords) &&
+						recordsOf(n).size() <= kMaxRecords;
+			     n++)
+				entries = n;
+			entries = std::max<std::size_t>(entries, 1);
+			std::vector<CodedKeyframe> records = recordsOf(entries);
+			SendVerdict v = SendVerdict::EncodeFailed;
+			while (!records.empty()) {
+				v = trySend(out, Message{ KeyframeMessage{ params_.pointCount, records } }, id, Lane::Priority, now);
+				if (v != SendVerdict::EncodeFailed || entries == 1)
 					break;
-				records.insert(records.end(), it->records.begin(), it->records.end());
+				records = recordsOf(--entries);
 			}
-			taken++;
-		}
-		if (records.empty()) {
-			p.sequenceRepairQueue.erase(p.sequenceRepairQueue.begin(),
-						    p.sequenceRepairQueue.begin() + static_cast<std::ptrdiff_t>(taken));
-			continue;
-		}
-		std::sort(records.begin(), records.end(),
-			  [](const CodedKeyframe &a, const CodedKeyframe &b) { return a.frame > b.frame; });
-		records.erase(std::unique(records.begin(), records.end(),
-					  [](const CodedKeyframe &a, const CodedKeyframe &b) { return a.frame == b.frame; }),
-			      records.end());
-		SendVerdict v = trySend(out, Message{ KeyframeMessage{ params_.pointCount, records } }, id, Lane::Priority, now);
-		std::size_t sent = v == SendVerdict::Sent ? records.size() : 0;
-		if (v == SendVerdict::Sent)
-			countParts(out.back().bytes, {});
-		/* Too big together (intra records), or coded with priors since replaced: one by one, and what fails is gone. */
-		for (std::size_t i = 0; v == SendVerdict::EncodeFailed && i < records.size(); i++) {
-			const SendVerdict one = trySend(out, Message{ KeyframeMessage{ params_.pointCount, { records[i] } } }, id,
-							Lane::Priority, now);
-			if (one == SendVerdict::Sent) {
+			if (v == SendVerdict::Sent) {
 				countParts(out.back().bytes, {});
 				stats_.sequenceRepairs++;
-				sent++;
-			} else if (one != SendVerdict::EncodeFailed) {
-				/* The link is full: the whole request waits (what went goes again, within its cap). */
-				v = one;
+				stats_.sequenceRepairRecords += records.size();
+			} else if (v == SendVerdict::EncodeFailed && !records.empty()) {
+				/*
+				 * One datagram's records that do not go together (intra ones),
+				 * or one coded with priors since replaced: one at a time, the
+				 * front entry remembering how far it got; what never encodes
+				 * is gone.
+				 */
+				const KeyframeMessage one{ params_.pointCount, { records.back() } };
+				const SendVerdict single = trySend(out, Message{ one }, id, Lane::Priority, now);
+				if (single != SendVerdict::Sent && single != SendVerdict::EncodeFailed)
+					return;
+				if (single == SendVerdict::Sent) {
+					countParts(out.back().bytes, {});
+					stats_.sequenceRepairs++;
+					stats_.sequenceRepairRecords++;
+				}
+				p.sequenceRepairDone++;
+				if (records.size() > 1)
+					continue;
+			} else if (!records.empty()) {
+				/* The link is full, or the peer's budget: everything waits, in order. */
+				return;
 			}
+			p.sequenceRepairQueue.erase(p.sequenceRepairQueue.begin(),
+						    p.sequenceRepairQueue.begin() + static_cast<std::ptrdiff_t>(entries));
+			p.sequenceRepairDone = 0;
 		}
-		if (v == SendVerdict::Sent)
-			stats_.sequenceRepairs++;
-		stats_.sequenceRepairRecords += sent;
-		if (v == SendVerdict::EncodeFailed)
-			v = SendVerdict::Sent;
-		if (v != SendVerdict::Sent)
-			break;
-		p.sequenceRepairQueue.erase(p.sequenceRepairQueue.begin(),
-					    p.sequenceRepairQueue.begin() + static_cast<std::ptrdiff_t>(taken));
 	}
 }
 
@@ -854,13 +875,16 @@ void SenderSession::adaptRedundancy(SessionTime now)
 		return;
 	bool any = false, anyTexture = false, allRepair = config_.repairHistory > 0 && config_.wireVersion == kVersion2;
 	double worst = 0;
-	for (const auto &[id, peer] : peers_)
+	for (const auto &[id, peer] : peers_) {
+		/* Whoever reported at all counts here: one not measured yet must not be left out of the choice of 1. */
+		if (peer.handshaken && peer.reported)
+			allRepair = allRepair && peer.repairsSequences;
 		if (peer.handshaken && peer.measured) {
 			any = true;
 			anyTexture = anyTexture || peer.hasTexture;
-			allRepair = allRepair && peer.repairsSequences;
 			worst = std::max(worst, peer.loss);
 		}
+	}
 	stats_.reportedLoss = worst;
 	const unsigned most = config_.redundancy;
 	/*
@@ -1282,9 +1306,28 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 	if (n.object == kNackSequence && config_.repairHistory > 0 && config_.wireVersion == kVersion2) {
 		/* The base's low 16 bits, taken as the nearest number at or before what we sent last. */
 		const uint32_t base = extend16(n.fragmentCount, sequence_ - 0x8000u);
+		/*
+		 * The kept datagrams that fall in a range, oldest first: the work is
+		 * the history times the ranges, not the 2^16 numbers a NACK can name
+		 * (a review measured 1.5 ms a NACK walking them).
+		 */
+		uint64_t named = 0, kept = 0;
 		for (const NackRange &r : n.ranges)
-			for (uint32_t i = r.first; i < uint32_t{ r.first } + r.length; i++)
-				queueSequenceRepair(from, *p, base + i);
+			named += r.length;
+		for (SentKeyframes &k : sentKeyframes_) {
+			const uint32_t offset = k.sequence - base;
+			if (offset > 0xffff)
+				continue;
+			const bool in = std::any_of(n.ranges.begin(), n.ranges.end(), [&](const NackRange &r) {
+				return offset >= r.first && offset < uint32_t{ r.first } + r.length;
+			});
+			if (in) {
+				kept++;
+				queueSequenceRepair(from, *p, k);
+			}
+		}
+		/* Not KEYFRAME datagrams (texture, SESSION, heartbeats, others' repairs), or too old to keep. */
+		stats_.sequenceRepairsUnknown += named - kept;
 		return;
 	}
 	/* Model NACKs of another model, and sequence NACKs to a sender that keeps none, name nothing this sender repairs. */

@@ -1340,3 +1340,111 @@ TEST(SessionLinkV2, SequenceNacksAreBoundedAndOnlyForHandshakenPeers)
 	records = 0;
 	EXPECT_EQ(repairsTo(kReceiver, 4s + 2ms, records), 0u);
 }
+
+/*
+ * A thin link and intra records of ~240 bytes: one NACK naming 8 keyframe
+ * datagrams needs several repair datagrams, and the rate limit stops the
+ * run midway. Each record still goes once, and all of them go. Failed
+ * before (found in review): the records sent one by one were sent again
+ * from the first at every poll, without end, and the later ones never.
+ */
+TEST(SessionLinkV2, RepairsStoppedByTheRateLimitGoOnWhereTheyStopped)
+{
+	SenderConfig sc = senderConfig(0x5e05);
+	sc.intraPeriod = 1;
+	sc.maxKbps = 20;
+	Link link(sc, {}, {}, {}, 47);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 48), 0us).ok());
+	std::mt19937 rng(5);
+	for (SessionTime t = 0us; t < 10s; t += 1ms) {
+		if ((t.count() / 1000) % 100 == 0) {
+			KeyframeRecord r;
+			r.frame = link.nextFrame;
+			link.nextFrame += 3;
+			for (int i = 0; i < 140; i++)
+				r.coords.push_back(static_cast<int32_t>(rng() % 4000));
+			ASSERT_TRUE(link.sender.pushKeyframe(r, t).ok());
+		}
+		link.step(t);
+	}
+	ASSERT_GE(link.sender.stats().handshakenPeers, 1u);
+	const std::size_t n = link.keyframeSequences.size();
+	ASSERT_GE(n, 20u);
+	const uint32_t first = link.keyframeSequences[n - 8], last = link.keyframeSequences[n - 1];
+	auto bytes = encodeDatagram(DatagramHeader{ kFlagLong, 0x5e05, 1000, kVersion2 },
+				    Message{ Nack{ static_cast<uint16_t>(first & 0xffff),
+						   { { 0, static_cast<uint16_t>(last - first + 1) } }, kNackSequence } });
+	ASSERT_TRUE(bytes.ok());
+	link.sender.onDatagram(kReceiver, *bytes, 10s);
+	std::map<uint32_t, int> times;
+	std::size_t datagrams = 0;
+	for (SessionTime t = 10s; t < 16s; t += 1ms)
+		for (auto &o : link.sender.poll(t)) {
+			auto d = decodeDatagram(o.bytes);
+			if (o.to == kReceiver && d && std::holds_alternative<KeyframeMessage>(d->message)) {
+				datagrams++;
+				for (const CodedKeyframe &c : std::get<KeyframeMessage>(d->message).records)
+					if (c.frame != link.sender.params().baseFrame)	/* its own repeats, to a peer that asked for SESSION */
+						times[c.frame]++;
+			}
+		}
+	EXPECT_EQ(times.size(), 8u);
+	EXPECT_GE(datagrams, 2u);
+	for (const auto &[frame, count] : times)
+		EXPECT_EQ(count, 1) << "frame " << frame;
+}
+
+/*
+ * A NACK naming 2^16 numbers costs the history times its ranges, and counts
+ * the numbers it named that are no kept KEYFRAME datagram (found in review:
+ * each number was looked up, 1.5 ms a NACK).
+ */
+TEST(SessionLinkV2, AWideSequenceNackIsCountedNotWalked)
+{
+	Link link(senderConfig(0x5e06), {}, {}, {}, 49);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 50), 0us).ok());
+	link.run(0us, 4s);
+	ASSERT_GE(link.sender.stats().handshakenPeers, 1u);
+	std::vector<NackRange> ranges;
+	for (uint32_t i = 0; i < kMaxNackRanges; i++)
+		ranges.push_back({ static_cast<uint16_t>(i * 2048), 2047 });
+	const uint32_t base = link.newestSent - 0xfff0;
+	auto bytes = encodeDatagram(DatagramHeader{ kFlagLong, 0x5e06, 1000, kVersion2 },
+				    Message{ Nack{ static_cast<uint16_t>(base & 0xffff), ranges, kNackSequence } });
+	ASSERT_TRUE(bytes.ok());
+	const uint64_t unknown = link.sender.stats().sequenceRepairsUnknown;
+	link.sender.onDatagram(kReceiver, *bytes, 4s);
+	/* Everything kept (64 datagrams at most) is in some range or not: the rest is counted, once each. */
+	const uint64_t counted = link.sender.stats().sequenceRepairsUnknown - unknown;
+	EXPECT_GE(counted, 32u * 2047 - 64);
+	EXPECT_LE(counted, 32u * 2047);
+}
+
+/*
+ * A repair of a keyframe that left the decoder's history (16 records) is
+ * not delivered a second time: each frame once per session (the Link's
+ * take() checks it). Failed before (found in review).
+ */
+TEST(SessionLinkV2, ARepairOfAnOldKeyframeIsNotDeliveredAgain)
+{
+	/* Intra records: an old one resolves without its reference, as the base frame's and every 32nd do. */
+	SenderConfig sc = senderConfig(0x5e07);
+	sc.intraPeriod = 1;
+	Link link(sc, {}, {}, {}, 51);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 52), 0us).ok());
+	link.run(0us, 8s);
+	const std::size_t n = link.keyframeSequences.size();
+	ASSERT_GE(n, 60u);
+	const uint64_t duplicates = link.receiver.stats().duplicates;
+	const std::size_t delivered = link.records.size();
+	/* The receiver's NACK, as if it had lost one of 40 keyframe datagrams back. */
+	const uint32_t old = link.keyframeSequences[n - 40];
+	auto bytes = encodeDatagram(DatagramHeader{ kFlagLong, 0x5e07, 1000, kVersion2 },
+				    Message{ Nack{ static_cast<uint16_t>(old & 0xffff), { { 0, 1 } }, kNackSequence } });
+	ASSERT_TRUE(bytes.ok());
+	link.sender.onDatagram(kReceiver, *bytes, 8s);
+	link.run(8s, 9s, false);
+	EXPECT_EQ(link.sender.stats().sequenceRepairs, 1u);
+	EXPECT_EQ(link.records.size(), delivered);
+	EXPECT_GT(link.receiver.stats().duplicates, duplicates);
+}

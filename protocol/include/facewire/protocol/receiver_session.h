@@ -6,6 +6,7 @@
 #include <deque>
 #include <map>
 #include <optional>
+#include <set>
 #include <span>
 #include <variant>
 #include <vector>
@@ -55,7 +56,8 @@ struct ReceiverConfig {
 	 * gap was given up on are NACKed (object kNackSequence), HEARTBEATs say
 	 * so (kStateSequenceRepair), and a KEYFRAME whose reference is missing
 	 * waits up to sequenceRepairWait for the repair before an intra one is
-	 * asked for. Each number is NACKed at most maxSequenceNacks times,
+	 * asked for (it covers the 5 NACKs, 800 ms, and a round trip), and a
+	 * known frame counts as lost only that long after it was first named. Each number is NACKed at most maxSequenceNacks times,
 	 * sequenceNackRetry apart; NACK datagrams of sequences go at most every
 	 * sequenceNackInterval.
 	 */
@@ -63,7 +65,7 @@ struct ReceiverConfig {
 	SessionTime sequenceNackInterval = std::chrono::milliseconds(20);
 	SessionTime sequenceNackRetry = std::chrono::milliseconds(200);
 	unsigned maxSequenceNacks = 5;
-	SessionTime sequenceRepairWait = std::chrono::seconds(1);
+	SessionTime sequenceRepairWait = std::chrono::milliseconds(1500);
 	/* No fragment for this long: the fragments after the highest one seen count as missing. */
 	SessionTime textureStall = std::chrono::milliseconds(1500);
 	/* When every missing fragment ran out of NACKs: REQUEST the texture this often. */
@@ -295,9 +297,9 @@ private:
 	void drain(SessionTime now, std::vector<ReceiverEvent> &events);
 	void flushHeld(SessionTime now, std::vector<ReceiverEvent> &events, bool all);
 	void onKeyframe(const KeyframeMessage &m, SessionTime now, std::vector<ReceiverEvent> &events);
-	/* Resolved records of m: counted, anchored, marked known, delivered (or kept until the SESSION). */
-	void accept(const KeyframeMessage &m, std::vector<KeyframeRecord> records, bool repaired, SessionTime now,
-		    std::vector<ReceiverEvent> &events);
+	/* Resolved records of m: counted, anchored, marked known, delivered (or kept until the SESSION); how many were new. */
+	std::size_t accept(const KeyframeMessage &m, std::vector<KeyframeRecord> records, bool repaired, SessionTime now,
+			   std::vector<ReceiverEvent> &events);
 	/* Sequence repair: on, and the sender will serve us (it has our token, the stream is v2). */
 	bool repairingSequences() const;
 	/* The numbers [from, to) were given up on. */
@@ -380,6 +382,12 @@ private:
 	};
 	std::deque<LostSequence> lostSequences_;
 	std::optional<uint32_t> newestNamed_;	/* the newest frame a KEYFRAME's newest record named */
+	/*
+	 * Frames delivered, beyond the decoder's short history: a repair or a
+	 * copy of one that left the history would be delivered again (found in
+	 * review). The newest kMaxDelivered.
+	 */
+	std::set<uint32_t> delivered_;
 	SessionTime lastSequenceNack_{ INT64_MIN / 2 };
 	/* KEYFRAMEs whose reference a repair may still bring, oldest first, and when the first came. */
 	std::deque<KeyframeMessage> awaiting_;

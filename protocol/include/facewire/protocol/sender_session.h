@@ -303,6 +303,7 @@ private:
 		/* Its HEARTBEATs say it NACKs lost sequence numbers; the KEYFRAME datagrams it asked for. */
 		bool repairsSequences = false;
 		std::deque<uint32_t> sequenceRepairQueue;
+		uint8_t sequenceRepairDone = 0;	/* records of the front entry already sent one by one */
 		/* Loss from its HEARTBEATs: the counters of the last one, and a smoothed fraction. */
 		bool reported = false;
 		bool measured = false;	/* two reports: one interval's loss is known */
@@ -395,7 +396,8 @@ private:
 	};
 	std::deque<SentKeyframes> sentKeyframes_;
 	void rememberKeyframes(uint32_t sequence, std::vector<CodedKeyframe> records);
-	void queueSequenceRepair(PeerId id, Peer &p, uint32_t sequence);
+	void queueSequenceRepair(PeerId id, Peer &p, SentKeyframes &kept);
+	const SentKeyframes *keptKeyframes(uint32_t sequence) const;
 	void sendSequenceRepairs(std::vector<Outgoing> &out, SessionTime now);
 	/* maxDelay > 0: the new records of the last datagrams sent, newest first (the next one's redundancy). */
 	std::deque<std::vector<CodedKeyframe>> sentGroups_;
