@@ -732,8 +732,18 @@ SessionTime SenderSession::nextWakeup() const
 			t = std::min(t, due);
 	}
 	bool pending = (!keyframes_.empty() && !holding) || passIndex_.has_value() || modelPassIndex_.has_value();
-	if (model_ && !modelPassIndex_)
-		t = std::min(t, std::max(nextModelPass_, lastPoll_));
+	/*
+	 * A model pass not due yet wakes us when it is; a due one that did not
+	 * start waits for the rate (pending) or, during the texture's pass, for
+	 * that pass's own wake-ups. (Found in review: "now" while it waited
+	 * behind the texture, a tight loop for the whole texture pass.)
+	 */
+	if (model_ && !modelPassIndex_) {
+		if (nextModelPass_ > lastPoll_)
+			t = std::min(t, nextModelPass_);
+		else if (!passIndex_)
+			pending = true;
+	}
 	for (const auto &[id, p] : peers_) {
 		pending = pending || !p.repairQueue.empty() || !p.modelRepairQueue.empty() || p.wantSession ||
 			  !p.sequenceRepairQueue.empty();
@@ -873,12 +883,15 @@ void SenderSession::adaptRedundancy(SessionTime now)
 {
 	if (!config_.adaptiveRedundancy)
 		return;
-	bool any = false, anyTexture = false, allRepair = config_.repairHistory > 0 && config_.wireVersion == kVersion2;
+	bool any = false, anyTexture = false, anyReported = false;
+	bool allRepair = config_.repairHistory > 0 && config_.wireVersion == kVersion2;
 	double worst = 0;
 	for (const auto &[id, peer] : peers_) {
 		/* Whoever reported at all counts here: one not measured yet must not be left out of the choice of 1. */
-		if (peer.handshaken && peer.reported)
+		if (peer.handshaken && peer.reported) {
+			anyReported = true;
 			allRepair = allRepair && peer.repairsSequences;
+		}
 		if (peer.handshaken && peer.measured) {
 			any = true;
 			anyTexture = anyTexture || peer.hasTexture;
@@ -905,7 +918,14 @@ void SenderSession::adaptRedundancy(SessionTime now)
 		stats_.redundancy = most;
 		return;
 	}
-	if (any && !anyTexture && worst < kLowLoss) {
+	/*
+	 * Before the first loss sample (a second or two), and so on a short
+	 * call most of it: receivers that repair lose nothing at one record, so
+	 * start there rather than at the most; the first sample at 2% or more
+	 * brings the copies back at once.
+	 */
+	const bool repairsFromTheStart = anyReported && allRepair && !any;
+	if ((any && !anyTexture && worst < kLowLoss) || repairsFromTheStart) {
 		if (encoder_.redundancy() != 1) {
 			encoder_.setRedundancy(1);
 			stats_.redundancyChanges++;

@@ -256,5 +256,40 @@ TEST(SenderSessionModel, ModelKeyframesGoCodedWithTheModelsPriors)
 	EXPECT_TRUE(found);
 }
 
+/*
+ * Under --max-kbps the model's pass waits behind the texture's. Meanwhile
+ * the sender sleeps until the rate or the pass lets it go on. Found in
+ * review: nextWakeup() asked for an immediate poll until the texture's pass
+ * ended, a tight loop (every poll of this event loop was "in the past").
+ */
+TEST(SenderSessionModel, AModelPassWaitingBehindTheTextureDoesNotSpin)
+{
+	SenderConfig c = config();
+	c.maxKbps = 16;
+	c.fragmentSize = 0;
+	SenderSession s(c);
+	Seen seen;
+	ASSERT_TRUE(s.start(params(), bytes(6000, 1), 0us).ok());
+	take(s.poll(0us), seen);
+	ASSERT_TRUE(s.setModel(1, bytes(1100, 7), priors(3), 10ms).ok());
+	SessionTime t = 10ms;
+	unsigned polls = 0, inPast = 0;
+	while (t < 8s && polls < 100000) {
+		take(s.poll(t), seen);
+		polls++;
+		SessionTime next = s.nextWakeup();
+		if (next <= t) {
+			inPast++;
+			next = t + 1ms;
+		}
+		t = next;
+	}
+	EXPECT_EQ(s.stats().texturePasses, 1u);
+	EXPECT_EQ(s.stats().modelPasses, 1u);
+	EXPECT_LT(inPast, 5u);
+	EXPECT_LT(polls, 2000u);
+}
+
 } /* namespace */
 } /* namespace facewire::protocol */
+

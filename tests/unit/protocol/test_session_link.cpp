@@ -451,7 +451,10 @@ TEST(SessionLink, RedundancyFollowsTheReportedLoss)
 	Link clean(senderConfig(0xada0), {}, {}, {}, 21);
 	ASSERT_TRUE(clean.sender.start(baseParams(), makeTexture(3000, 22), 0us).ok());
 	EXPECT_EQ(clean.sender.stats().redundancy, 3u);
-	clean.run(0us, 8s);
+	/* ... from its first report on, before any loss sample: nothing is lost at one record that a NACK cannot bring. */
+	clean.run(0us, 1s);
+	EXPECT_EQ(clean.sender.stats().redundancy, 1u);
+	clean.run(1s, 8s);
 	EXPECT_EQ(clean.sender.stats().redundancy, 1u);
 	EXPECT_LT(clean.sender.stats().reportedLoss, 0.02);
 
