@@ -671,10 +671,10 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 	if (!firstFrame_)
 		firstFrame_ = oldest;
 	for (const CodedKeyframe &c : m.records) {
-		if (c.frame >= *firstFrame_ && !decoder_.find(c.frame))
+		if (c.frame >= *firstFrame_ && !decoder_.find(c.frame) && !wasDelivered(c.frame))
 			known_.try_emplace(c.frame, Known{ false, now });
 		if ((c.coding == KeyframeCoding::Predictive || c.coding == KeyframeCoding::ModelPredictive) &&
-		    c.reference >= *firstFrame_ && !decoder_.find(c.reference))
+		    c.reference >= *firstFrame_ && !decoder_.find(c.reference) && !wasDelivered(c.reference))
 			known_.try_emplace(c.reference, Known{ false, now });
 	}
 
@@ -690,7 +690,7 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 				/* The reference may be in a datagram we asked for: try again when something resolves. */
 				if (awaiting_.empty())
 					awaitingSince_ = now;
-				awaiting_.push_back(m);
+				awaiting_.push_back({ m, behind });
 				if (awaiting_.size() > kMaxAwaiting) {
 					awaiting_.pop_front();
 					wantIntra_ = true;
@@ -712,19 +712,21 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 		/* Some of it resolved, some waits for a reference a repair may bring (found in review). */
 		auto partial = [&](const KeyframeMessage &k) {
 			return std::any_of(k.records.begin(), k.records.end(), [&](const CodedKeyframe &c) {
-				return c.frame >= *firstFrame_ && !decoder_.find(c.frame) && !delivered_.count(c.frame);
+				/* The base frame's record resolves again whenever it comes: it never waits. */
+				return c.frame >= *firstFrame_ && !(active_ && c.frame == params_.baseFrame) &&
+				       !decoder_.find(c.frame) && !wasDelivered(c.frame);
 			});
 		};
 		if (partial(m) && repairingSequences() && !lostSequences_.empty() && awaiting_.size() < kMaxAwaiting) {
 			if (awaiting_.empty())
 				awaitingSince_ = now;
-			awaiting_.push_back(m);
+			awaiting_.push_back({ m, behind });
 		}
 		/* What waited for a reference may resolve now, and what waited behind it in turn. */
 		for (bool progress = resolved; progress && !awaiting_.empty();) {
 			progress = false;
 			for (auto it = awaiting_.begin(); it != awaiting_.end();) {
-				auto again = decoder_.decode(*it, config_.models);
+				auto again = decoder_.decode(it->message, config_.models);
 				if (!again && again.error() == DecodeError::MissingReference) {
 					++it;
 					continue;
@@ -733,9 +735,9 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 				 * Progress is what was delivered: a record older than the
 				 * decoder's history resolves at every try and leaves it again.
 				 */
-				if (again && !again->empty() && accept(*it, std::move(*again), false, now, events) > 0)
+				if (again && !again->empty() && accept(it->message, std::move(*again), it->behind, now, events) > 0)
 					progress = true;
-				if (again && partial(*it)) {
+				if (again && partial(it->message)) {
 					++it;
 					continue;
 				}
@@ -779,7 +781,8 @@ std::size_t ReceiverSession::accept(const KeyframeMessage &m, std::vector<Keyfra
 	std::erase_if(records, [&](const KeyframeRecord &k) {
 		if (active_ && k.frame == params_.baseFrame)
 			return false;
-		if (delivered_.count(k.frame)) {
+		/* Older than every frame remembered (the window is full): as good as delivered (found in review). */
+		if (wasDelivered(k.frame)) {
 			stats_.duplicates++;
 			return true;
 		}
@@ -829,6 +832,11 @@ std::size_t ReceiverSession::accept(const KeyframeMessage &m, std::vector<Keyfra
 }
 
 /* ---- sequence repair (docs/protocol.md 11.15) ---------------------------- */
+
+bool ReceiverSession::wasDelivered(uint32_t frame) const
+{
+	return delivered_.count(frame) || (delivered_.size() >= kMaxDelivered && frame < *delivered_.begin());
+}
 
 bool ReceiverSession::repairingSequences() const
 {

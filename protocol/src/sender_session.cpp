@@ -586,6 +586,8 @@ void SenderSession::rememberKeyframes(uint32_t sequence, std::vector<CodedKeyfra
 void SenderSession::queueSequenceRepair(PeerId id, Peer &p, SentKeyframes &kept)
 {
 	const uint32_t sequence = kept.sequence;
+	/* What left the history meanwhile would wait in the queue for nothing: the queue stays within the history. */
+	std::erase_if(p.sequenceRepairQueue, [&](uint32_t s) { return s != sequence && !keptKeyframes(s); });
 	if (std::find(p.sequenceRepairQueue.begin(), p.sequenceRepairQueue.end(), sequence) != p.sequenceRepairQueue.end())
 		return;
 	uint8_t &times = kept.repairs[id];
@@ -643,9 +645,10 @@ void SenderSession::sendSequenceRepairs(std::vector<Outgoing> &out, SessionTime 
 			entries = std::max<std::size_t>(entries, 1);
 			std::vector<CodedKeyframe> records = recordsOf(entries);
 			SendVerdict v = SendVerdict::EncodeFailed;
+			/* Fewer datagrams' records when they do not encode together, or do not fit the link's room now. */
 			while (!records.empty()) {
 				v = trySend(out, Message{ KeyframeMessage{ params_.pointCount, records } }, id, Lane::Priority, now);
-				if (v != SendVerdict::EncodeFailed || entries == 1)
+				if ((v != SendVerdict::EncodeFailed && v != SendVerdict::RateLimited) || entries == 1)
 					break;
 				records = recordsOf(--entries);
 			}

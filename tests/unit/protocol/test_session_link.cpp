@@ -1451,3 +1451,36 @@ TEST(SessionLinkV2, ARepairOfAnOldKeyframeIsNotDeliveredAgain)
 	EXPECT_EQ(link.records.size(), delivered);
 	EXPECT_GT(link.receiver.stats().duplicates, duplicates);
 }
+
+/*
+ * Forged by whoever can send as the sender (plain mode, its address): one
+ * KEYFRAME after a gap, with an intra record of a frame older than every
+ * frame remembered as delivered and a record whose reference never came.
+ * Found in review: the old record resolved, left the decoder's history and
+ * was "delivered" again at every pass of the waiting ones, without end.
+ * Now it is a duplicate, the waiting one waits, and the stream goes on.
+ */
+TEST(SessionLinkV2, AnOldRecordBesideAMissingReferenceDoesNotLoopTheReceiver)
+{
+	Link link(senderConfig(0x5e08), {}, {}, {}, 53);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 54), 0us).ok());
+	link.run(0us, 106s);
+	ASSERT_GT(link.records.size(), 1030u);
+	const std::size_t delivered = link.records.size();
+	const uint64_t duplicates = link.receiver.stats().duplicates;
+	std::mt19937 rng(55);
+	const KeyframeRecord old = makeRecord(3, rng);
+	const KeyframeRecord missing = makeRecord(link.nextFrame + 3, rng);
+	const KeyframeRecord next = makeRecord(link.nextFrame + 6, rng);
+	KeyframeMessage m{ kSchemeDlib68Iris2Points, { codePredictive(next, missing), codeIntra(old) } };
+	/* Two ahead of the newest: the number between is given up on and NACKed. */
+	auto bytes = encodeDatagram(DatagramHeader{ kFlagLong, 0x5e08, link.newestSent + 2, kVersion2 }, Message{ m });
+	ASSERT_TRUE(bytes.ok());
+	link.take(link.receiver.onDatagram(kSender, *bytes, 106s));
+	link.run(106s, 106s + 50ms, false);
+	EXPECT_EQ(link.records.size(), delivered);
+	EXPECT_GT(link.receiver.stats().duplicates, duplicates);
+	EXPECT_EQ(link.records.count(3), 1u);
+	link.run(106s + 50ms, 109s);
+	EXPECT_GT(link.records.size(), delivered);
+}

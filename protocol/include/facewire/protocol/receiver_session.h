@@ -302,6 +302,8 @@ private:
 			   std::vector<ReceiverEvent> &events);
 	/* Sequence repair: on, and the sender will serve us (it has our token, the stream is v2). */
 	bool repairingSequences() const;
+	/* Delivered this session, or older than every frame remembered as delivered. */
+	bool wasDelivered(uint32_t frame) const;
 	/* The numbers [from, to) were given up on. */
 	void gaveUp(uint32_t from, uint32_t to, SessionTime now);
 	std::optional<Nack> dueSequenceNack(SessionTime now);
@@ -390,7 +392,11 @@ private:
 	std::set<uint32_t> delivered_;
 	SessionTime lastSequenceNack_{ INT64_MIN / 2 };
 	/* KEYFRAMEs whose reference a repair may still bring, oldest first, and when the first came. */
-	std::deque<KeyframeMessage> awaiting_;
+	struct Awaiting {
+		KeyframeMessage message;
+		bool behind = false;	/* all older than a frame named before it: a repair */
+	};
+	std::deque<Awaiting> awaiting_;
 	SessionTime awaitingSince_{ 0 };
 	std::optional<uint32_t> firstFrame_;
 	/* The frame window's anchor: the session's first record (the base frame's only until another comes), and when. */
