@@ -616,7 +616,10 @@ const SenderSession::SentKeyframes *SenderSession::keptKeyframes(uint32_t sequen
  */
 void SenderSession::sendSequenceRepairs(std::vector<Outgoing> &out, SessionTime now)
 {
-	for (auto &[id, p] : peers_) {
+	for (auto &entry : peers_) {
+		/* Named, not a structured binding: the lambda below captures it (clang before 16 cannot). */
+		const PeerId id = entry.first;
+		Peer &p = entry.second;
 		while (!p.sequenceRepairQueue.empty()) {
 			/* The records of the first `entries` queued datagrams (of the front one, those not sent yet). */
 			auto recordsOf = [&](std::size_t entries) {
