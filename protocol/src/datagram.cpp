@@ -49,11 +49,35 @@ bool sessionValid(const SessionParams &s)
 /* The v2 fields: within their bounds, and all 0 in a v1 SESSION (which cannot carry them). */
 bool sessionV2Valid(const SessionParams &s, uint8_t version)
 {
+	constexpr std::array<uint32_t, kMaxTextureLayers - 1> none{};
 	if (version == kVersion)
 		return s.maxDelayMs == 0 && s.residualBound == 0 && s.modelId == 0 && s.modelSize == 0 &&
-		       s.modelFragments == 0 && s.modelCrc == 0;
+		       s.modelFragments == 0 && s.modelCrc == 0 && !s.cropped() && s.cropX == 0 && s.cropY == 0 &&
+		       s.cropHeight == 0 && s.textureLayers == 1 && s.coarseCodec == 0 && s.layerEnd == none &&
+		       s.layerCrc == none;
 	if (s.maxDelayMs > kMaxDelayMs)
 		return false;
+	/* The crop: all 0, or a rectangle of at least one pixel inside the frame. */
+	if (s.cropped() || s.cropHeight != 0 || s.cropX != 0 || s.cropY != 0) {
+		if (s.cropWidth == 0 || s.cropHeight == 0 || uint32_t{ s.cropX } + s.cropWidth > s.width ||
+		    uint32_t{ s.cropY } + s.cropHeight > s.height)
+			return false;
+	}
+	/* Layers: ends strictly increasing inside the texture, every unused entry 0. */
+	if (s.textureLayers == 0 || s.textureLayers > kMaxTextureLayers)
+		return false;
+	if (s.coarseCodec != 0 && (s.textureLayers == 1 || s.coarseCodec > static_cast<uint8_t>(kLastTextureCodec)))
+		return false;
+	uint32_t previous = 0;
+	for (uint8_t i = 0; i + 1 < kMaxTextureLayers; ++i) {
+		if (i + 1 < s.textureLayers) {
+			if (s.layerEnd[i] <= previous || s.layerEnd[i] >= s.textureSize)
+				return false;
+			previous = s.layerEnd[i];
+		} else if (s.layerEnd[i] != 0 || s.layerCrc[i] != 0) {
+			return false;
+		}
+	}
 	if (s.modelId == 0)
 		return s.modelSize == 0 && s.modelFragments == 0 && s.modelCrc == 0;
 	if (s.modelSize == 0 || s.modelSize > kMaxModelSize)
@@ -91,6 +115,16 @@ void encodeSessionV2Extra(ByteWriter &w, const SessionParams &s)
 	w.u16(s.modelSize);
 	w.u16(s.modelFragments);
 	w.u32(s.modelCrc);
+	w.u16(s.cropX);
+	w.u16(s.cropY);
+	w.u16(s.cropWidth);
+	w.u16(s.cropHeight);
+	w.u8(s.textureLayers);
+	w.u8(s.coarseCodec);
+	for (uint8_t i = 0; i + 1 < s.textureLayers && i + 1 < kMaxTextureLayers; ++i) {
+		w.u32(s.layerEnd[i]);
+		w.u32(s.layerCrc[i]);
+	}
 }
 
 Result<Message, DecodeError> decodeSession(ByteReader &r, const DecodeLimits &limits, uint8_t version)
@@ -107,6 +141,17 @@ Result<Message, DecodeError> decodeSession(ByteReader &r, const DecodeLimits &li
 	    (!r.u16(s.maxDelayMs) || !r.u16(s.residualBound) || !r.u8(s.modelId) || !r.u16(s.modelSize) ||
 	     !r.u16(s.modelFragments) || !r.u32(s.modelCrc)))
 		return unexpected(DecodeError::Truncated);
+	if (version == kVersion2) {
+		if (!r.u16(s.cropX) || !r.u16(s.cropY) || !r.u16(s.cropWidth) || !r.u16(s.cropHeight) ||
+		    !r.u8(s.textureLayers) || !r.u8(s.coarseCodec))
+			return unexpected(DecodeError::Truncated);
+		/* The count says how many marks follow: checked before they are read. */
+		if (s.textureLayers == 0 || s.textureLayers > kMaxTextureLayers)
+			return unexpected(DecodeError::BadValue);
+		for (uint8_t i = 0; i + 1 < s.textureLayers; ++i)
+			if (!r.u32(s.layerEnd[i]) || !r.u32(s.layerCrc[i]))
+				return unexpected(DecodeError::Truncated);
+	}
 	s.thresholdMode = static_cast<ThresholdMode>(mode);
 	s.textureCodec = static_cast<TextureCodec>(codec);
 	if (reserved != 0 || !sessionValid(s) || !sessionV2Valid(s, version))

@@ -295,6 +295,7 @@ void ReceiverSession::release(Datagram &d, SessionTime now, std::vector<Receiver
 			anchorFromBase_ = true;
 		stats_.sessionsStarted++;
 		textureRepair_.begin(s->fragmentCount, now);
+		deliveredLayer_ = -1;
 		beginModel(now);
 		events.push_back(SessionStarted{ streamId_, params_ });
 		if (!pending_.empty())
@@ -530,20 +531,31 @@ void ReceiverSession::onFragment(const TextureFragment &f, SessionTime now, std:
 	auto r = texture_.add(f);
 	if (!r) {
 		stats_.textureErrors++;
-		/* A bad CRC dropped every fragment: all of them are missing again. */
+		/* A bad CRC dropped every fragment of the texture, or of a layer: those are missing again. */
 		if (r.error() == DecodeError::BadChecksum)
-			std::fill(textureRepair_.have.begin(), textureRepair_.have.end(), false);
+			for (std::size_t i = 0; i < textureRepair_.have.size(); ++i)
+				textureRepair_.have[i] = texture_.has(static_cast<uint16_t>(i));
 		return;
 	}
 	textureRepair_.have[f.index] = true;
 	textureRepair_.any = true;
 	textureRepair_.highest = std::max<uint32_t>(textureRepair_.highest, f.index);
 	textureRepair_.last = now;
-	if (*r == ReassemblyStatus::Complete) {
+	if (*r != ReassemblyStatus::Complete && *r != ReassemblyStatus::LayerComplete)
+		return;
+	const int layer = texture_.newestLayer();
+	const bool last = *r == ReassemblyStatus::Complete;
+	if (last)
 		stats_.textureTime = now - started_;
-		auto bytes = texture_.bytes();
-		events.push_back(TextureComplete{ { bytes.begin(), bytes.end() }, now - started_ });
-	}
+	/* A layer no newer than one delivered (the last came in before an earlier one) is not shown again. */
+	if (layer <= deliveredLayer_)
+		return;
+	deliveredLayer_ = layer;
+	if (!stats_.firstLayerTime)
+		stats_.firstLayerTime = now - started_;
+	stats_.textureLayers++;
+	auto bytes = texture_.layerBytes(static_cast<uint8_t>(layer));
+	events.push_back(TextureComplete{ { bytes.begin(), bytes.end() }, now - started_, static_cast<uint8_t>(layer), last });
 }
 
 /* ---- shape models (docs/protocol.md 11.13) ------------------------------ */

@@ -71,6 +71,15 @@ void writeV2(const std::string &dir, const std::vector<uint8_t> &texture,
 	s.modelSize = 100;
 	s.modelFragments = 3;
 	s.modelCrc = 0x12345678;
+	/* A cropped texture of two layers, the first of another codec (docs/protocol.md 11.16). */
+	s.cropX = 64;
+	s.cropY = 32;
+	s.cropWidth = 384;
+	s.cropHeight = 448;
+	s.textureLayers = 2;
+	s.coarseCodec = static_cast<uint8_t>(TextureCodec::Webp);
+	s.layerEnd[0] = 40;
+	s.layerCrc[0] = 0xabcdef01;
 
 	KeyframeEncoder enc({ 70, 0, 2 });
 	std::vector<KeyframeMessage> keyframes;

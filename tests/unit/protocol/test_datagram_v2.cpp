@@ -71,6 +71,13 @@ SessionParams goldenSession()
 	s.modelSize = 3149;
 	s.modelFragments = 3;	/* ceil(3149 / 1179) */
 	s.modelCrc = 0x12345678;
+	s.cropX = 16;
+	s.cropY = 8;
+	s.cropWidth = 480;
+	s.cropHeight = 464;
+	s.textureLayers = 2;
+	s.layerEnd[0] = 2000;
+	s.layerCrc[0] = 0xdeadbeef;
 	return s;
 }
 
@@ -83,6 +90,10 @@ SessionParams v1Session()
 	s.modelSize = 0;
 	s.modelFragments = 0;
 	s.modelCrc = 0;
+	s.cropX = s.cropY = s.cropWidth = s.cropHeight = 0;
+	s.textureLayers = 1;
+	s.layerEnd = {};
+	s.layerCrc = {};
 	return s;
 }
 
@@ -144,7 +155,10 @@ const std::vector<uint8_t> kGoldenLongSession = {
 	0x00, 0x64, 0x06, 0x00,						/* maxDelay 100 ms, residual bound 1.5 px */
 	0x01, 0x0c, 0x4d, 0x00, 0x03,					/* model 1: 3149 bytes in 3 fragments */
 	0x12, 0x34, 0x56, 0x78,						/* model CRC */
-	0x51, 0x3a, 0xad, 0x92,						/* CRC-32C */
+	0x00, 0x10, 0x00, 0x08, 0x01, 0xe0, 0x01, 0xd0,			/* crop 480 x 464 at (16, 8) */
+	0x02, 0x00,							/* 2 layers, all of the texture's codec */
+	0x00, 0x00, 0x07, 0xd0, 0xde, 0xad, 0xbe, 0xef,			/* layer 0: bytes 0..1999, its CRC */
+	0x25, 0xa7, 0x9d, 0xfe,						/* CRC-32C */
 };
 
 Heartbeat receiverHeartbeat()
@@ -281,8 +295,8 @@ TEST(DatagramV2, GoldenBytes)
 	EXPECT_EQ(*s, kGoldenLongSession) << hex(*s);
 
 	/* The sizes drawn in docs/protocol.md 11. */
-	EXPECT_EQ(kGoldenLongSession.size(), kHeaderSize + kSessionV2BodySize + kTrailerSize);
-	EXPECT_EQ(kSessionV2BodySize, 53u);
+	EXPECT_EQ(kGoldenLongSession.size(), kHeaderSize + kSessionV2BodySize + kSessionLayerMarkSize + kTrailerSize);
+	EXPECT_EQ(kSessionV2BodySize, 63u);
 	EXPECT_EQ(kGoldenShortKeyframe.size(), kShortHeaderSize + kKeyframeV2BodyFixedSize + 47);
 
 	auto d = decodeDatagram(kGoldenShortKeyframe);
@@ -585,7 +599,7 @@ TEST(DatagramV2, SessionFieldBounds)
 	d[1] = 0x21;
 	d[2] = kFlagLong | kFlagCrc;
 	EXPECT_EQ(decodeError(sealed(d)), DecodeError::Truncated);
-	/* And a v2 body under a v1 header leaves 13 bytes over. */
+	/* And a v2 body under a v1 header leaves 31 bytes over. */
 	d = b;
 	d[1] = 0x11;
 	d[2] = 0;
@@ -594,11 +608,82 @@ TEST(DatagramV2, SessionFieldBounds)
 	EXPECT_EQ(decodeError(sealed(d)), DecodeError::LengthMismatch);
 }
 
+TEST(DatagramV2, TextureLayoutBounds)
+{
+	/* Offsets in the golden datagram: header 11, v1 body 40, the model's 13. */
+	constexpr std::size_t kCrop = 11 + 53, kLayers = kCrop + 8, kMark = kLayers + 2;
+	const std::vector<uint8_t> b = withoutTrailer(kGoldenLongSession);
+	auto patched = [&](std::size_t offset, std::initializer_list<uint8_t> bytes) {
+		std::vector<uint8_t> d = b;
+		std::copy(bytes.begin(), bytes.end(), d.begin() + offset);
+		return sealed(d);
+	};
+	auto d = decodeDatagram(kGoldenLongSession);
+	ASSERT_TRUE(d.ok());
+	EXPECT_EQ(std::get<SessionParams>(d->message), goldenSession());
+	/* The whole frame, either spelled out or all 0; the crop's far edges exactly on the frame's. */
+	EXPECT_TRUE(decodeDatagram(patched(kCrop, { 0, 0, 0, 0, 0x02, 0x00, 0x01, 0xe0 })).ok());
+	EXPECT_TRUE(decodeDatagram(patched(kCrop, { 0, 0, 0, 0, 0, 0, 0, 0 })).ok());
+	EXPECT_TRUE(decodeDatagram(patched(kCrop, { 0x01, 0xff, 0x01, 0xdf, 0, 1, 0, 1 })).ok());
+	/* One pixel past the right or bottom edge, an empty side, an offset without a size. */
+	EXPECT_EQ(decodeError(patched(kCrop, { 0, 0x21, 0, 0, 0x01, 0xe0, 0x01, 0xd0 })), DecodeError::BadValue);
+	EXPECT_EQ(decodeError(patched(kCrop, { 0, 0, 0, 0x11, 0x01, 0xe0, 0x01, 0xd0 })), DecodeError::BadValue);
+	EXPECT_EQ(decodeError(patched(kCrop, { 0, 0x10, 0, 0x08, 0, 0, 0x01, 0xd0 })), DecodeError::BadValue);
+	EXPECT_EQ(decodeError(patched(kCrop, { 0, 0x10, 0, 0x08, 0x01, 0xe0, 0, 0 })), DecodeError::BadValue);
+	EXPECT_EQ(decodeError(patched(kCrop, { 0, 0x10, 0, 0, 0, 0, 0, 0 })), DecodeError::BadValue);
+	EXPECT_EQ(decodeError(patched(kCrop, { 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff })), DecodeError::BadValue);
+	/* Layer counts: 0 and 5 are refused before any mark is read. */
+	EXPECT_EQ(decodeError(patched(kLayers, { 0 })), DecodeError::BadValue);
+	EXPECT_EQ(decodeError(patched(kLayers, { 5 })), DecodeError::BadValue);
+	EXPECT_EQ(decodeError(patched(kLayers, { 0xff })), DecodeError::BadValue);
+	/* The coarse layers' codec: 0 (the texture's) or a texture codec; none with one layer. */
+	EXPECT_TRUE(decodeDatagram(patched(kLayers + 1, { 3 })).ok());
+	EXPECT_TRUE(decodeDatagram(patched(kLayers + 1, { 4 })).ok());
+	EXPECT_EQ(decodeError(patched(kLayers + 1, { 5 })), DecodeError::BadValue);
+	EXPECT_EQ(decodeError(patched(kLayers + 1, { 0xff })), DecodeError::BadValue);
+	/* The count says how many marks follow: 1 leaves the golden's mark over, 3 wants one more. */
+	EXPECT_EQ(decodeError(patched(kLayers, { 1 })), DecodeError::LengthMismatch);
+	EXPECT_EQ(decodeError(patched(kLayers, { 3 })), DecodeError::Truncated);
+	/* A layer's end: inside the texture (10000 bytes), never 0. */
+	EXPECT_TRUE(decodeDatagram(patched(kMark, { 0, 0, 0x27, 0x0f })).ok());
+	EXPECT_EQ(decodeError(patched(kMark, { 0, 0, 0x27, 0x10 })), DecodeError::BadValue);
+	EXPECT_EQ(decodeError(patched(kMark, { 0, 0, 0, 0 })), DecodeError::BadValue);
+	EXPECT_EQ(decodeError(patched(kMark, { 0xff, 0xff, 0xff, 0xff })), DecodeError::BadValue);
+
+	/* The encoder refuses the same, and unused marks that are not 0. */
+	const DatagramHeader h = v2Header(kFlagLong);
+	SessionParams s = goldenSession();
+	s.textureLayers = 4;
+	s.layerEnd = { 1000, 2000, 9999 };
+	EXPECT_TRUE(encodeDatagram(h, s).ok());
+	EXPECT_EQ(encodeDatagram(h, s)->size(), kHeaderSize + kSessionV2BodySize + 3 * kSessionLayerMarkSize);
+	s.layerEnd = { 1000, 1000, 9999 };
+	EXPECT_EQ(encodeDatagram(h, s).error(), EncodeError::BadValue);
+	s = goldenSession();
+	s.layerEnd[1] = 3000;
+	EXPECT_EQ(encodeDatagram(h, s).error(), EncodeError::BadValue);
+	s = goldenSession();
+	s.layerCrc[2] = 1;
+	EXPECT_EQ(encodeDatagram(h, s).error(), EncodeError::BadValue);
+	s = goldenSession();
+	s.textureLayers = 5;
+	EXPECT_EQ(encodeDatagram(h, s).error(), EncodeError::BadValue);
+	s = v1Session();
+	s.coarseCodec = 3;
+	EXPECT_EQ(encodeDatagram(h, s).error(), EncodeError::BadValue);	/* one layer */
+	s = goldenSession();
+	s.coarseCodec = 3;
+	EXPECT_TRUE(encodeDatagram(h, s).ok());
+	s = goldenSession();
+	s.cropWidth = 497;
+	EXPECT_EQ(encodeDatagram(h, s).error(), EncodeError::BadValue);
+}
+
 TEST(DatagramV2, V1SessionCannotCarryV2Fields)
 {
 	const DatagramHeader h{ 0, kSession, kSequence };
 	EXPECT_TRUE(encodeDatagram(h, v1Session()).ok());
-	for (int field = 0; field < 6; field++) {
+	for (int field = 0; field < 12; field++) {
 		SessionParams s = v1Session();
 		switch (field) {
 		case 0: s.maxDelayMs = 1; break;
@@ -606,6 +691,12 @@ TEST(DatagramV2, V1SessionCannotCarryV2Fields)
 		case 2: s.modelId = 1; break;
 		case 3: s.modelSize = 1; break;
 		case 4: s.modelFragments = 1; break;
+		case 5: s.cropX = 1; break;
+		case 6: s.cropWidth = 1; s.cropHeight = 1; break;
+		case 7: s.textureLayers = 2; s.layerEnd[0] = 1; break;
+		case 8: s.layerEnd[0] = 1; break;
+		case 9: s.layerCrc[2] = 1; break;
+		case 10: s.coarseCodec = 3; break;
 		default: s.modelCrc = 1; break;
 		}
 		EXPECT_EQ(encodeDatagram(h, s).error(), EncodeError::BadValue) << field;

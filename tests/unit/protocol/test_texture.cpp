@@ -3,8 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <random>
 
+#include "facewire/protocol/crc32c.h"
 #include "facewire/protocol/datagram.h"
 #include "facewire/protocol/texture_fragmenter.h"
 #include "facewire/protocol/texture_reassembler.h"
@@ -145,4 +147,129 @@ TEST(Texture, Bounds)
 	EXPECT_EQ(TextureFragmenter::create(std::vector<uint8_t>(65536), TextureCodec::Jpeg, 1).error(),
 		  EncodeError::TooLarge);
 	EXPECT_TRUE(f->fragment(5).data.empty());
+}
+
+namespace {
+
+/* A texture of two or three layers (ends as given), each layer's CRC filled in. */
+SessionParams layeredSession(const std::vector<uint8_t> &bytes, uint16_t fragmentSize, std::vector<uint32_t> ends)
+{
+	auto f = TextureFragmenter::create(bytes, TextureCodec::Avif, fragmentSize);
+	EXPECT_TRUE(f.ok());
+	SessionParams s = sessionFor(*f);
+	s.textureLayers = static_cast<uint8_t>(ends.size() + 1);
+	uint32_t begin = 0;
+	for (std::size_t i = 0; i < ends.size(); ++i) {
+		s.layerEnd[i] = ends[i];
+		s.layerCrc[i] = crc32c(std::span<const uint8_t>(bytes).subspan(begin, ends[i] - begin));
+		begin = ends[i];
+	}
+	return s;
+}
+
+TextureFragment fragmentOf(const std::vector<uint8_t> &bytes, uint16_t fragmentSize, uint16_t index)
+{
+	TextureFragment f;
+	f.index = index;
+	f.count = static_cast<uint16_t>((bytes.size() + fragmentSize - 1) / fragmentSize);
+	const std::size_t begin = std::size_t{ index } * fragmentSize;
+	const std::size_t end = std::min(bytes.size(), begin + fragmentSize);
+	f.data.assign(bytes.begin() + static_cast<std::ptrdiff_t>(begin), bytes.begin() + static_cast<std::ptrdiff_t>(end));
+	return f;
+}
+
+} /* namespace */
+
+TEST(Texture, LayersCompleteInOrderAndAlone)
+{
+	/* 1000 bytes in fragments of 100; layers [0, 250), [250, 600), [600, 1000). */
+	const auto bytes = randomBytes(1000, 4);
+	const SessionParams s = layeredSession(bytes, 100, { 250, 600 });
+	TextureReassembler r;
+	ASSERT_TRUE(r.begin(s).ok());
+	EXPECT_EQ(r.newestLayer(), -1);
+	/* Fragments 0 and 1 are not all of layer 0 (it ends inside fragment 2). */
+	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 0)), ReassemblyStatus::Incomplete);
+	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 1)), ReassemblyStatus::Incomplete);
+	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 2)), ReassemblyStatus::LayerComplete);
+	EXPECT_EQ(r.newestLayer(), 0);
+	ASSERT_EQ(r.layerBytes(0).size(), 250u);
+	EXPECT_TRUE(std::equal(r.layerBytes(0).begin(), r.layerBytes(0).end(), bytes.begin()));
+	/* Layer 1 with a hole at fragment 4; the hole filled last. */
+	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 3)), ReassemblyStatus::Incomplete);
+	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 5)), ReassemblyStatus::Incomplete);
+	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 4)), ReassemblyStatus::LayerComplete);
+	EXPECT_EQ(r.newestLayer(), 1);
+	EXPECT_TRUE(std::equal(r.layerBytes(1).begin(), r.layerBytes(1).end(), bytes.begin() + 250));
+	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 4)), ReassemblyStatus::Duplicate);
+	for (uint16_t i = 6; i < 9; ++i)
+		EXPECT_EQ(*r.add(fragmentOf(bytes, 100, i)), ReassemblyStatus::Incomplete);
+	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 9)), ReassemblyStatus::Complete);
+	EXPECT_EQ(r.newestLayer(), 2);
+	EXPECT_EQ(r.layerBytes(2).size(), 400u);
+}
+
+TEST(Texture, ALaterLayerBeforeAnEarlierOneIsTheNewest)
+{
+	const auto bytes = randomBytes(1000, 5);
+	const SessionParams s = layeredSession(bytes, 100, { 250, 600 });
+	TextureReassembler r;
+	ASSERT_TRUE(r.begin(s).ok());
+	/* Layer 1 (fragments 2-5) first: fragment 2 is shared with layer 0, which still lacks 0 and 1. */
+	for (uint16_t i = 2; i < 5; ++i)
+		EXPECT_EQ(*r.add(fragmentOf(bytes, 100, i)), ReassemblyStatus::Incomplete);
+	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 5)), ReassemblyStatus::LayerComplete);
+	EXPECT_EQ(r.newestLayer(), 1);
+	/* Layer 0 completing later is checked, but it is not newer. */
+	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 0)), ReassemblyStatus::Incomplete);
+	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 1)), ReassemblyStatus::Incomplete);
+	EXPECT_EQ(r.newestLayer(), 1);
+}
+
+TEST(Texture, ALayerWithAForgedFragmentIsAskedForAgain)
+{
+	const auto bytes = randomBytes(1000, 6);
+	const SessionParams s = layeredSession(bytes, 100, { 250 });
+	TextureReassembler r;
+	ASSERT_TRUE(r.begin(s).ok());
+	TextureFragment forged = fragmentOf(bytes, 100, 1);
+	forged.data[7] ^= 0x40;
+	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 0)), ReassemblyStatus::Incomplete);
+	EXPECT_EQ(*r.add(forged), ReassemblyStatus::Incomplete);
+	/* Fragment 5 (layer 1) stays; the layer's three are dropped. */
+	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 5)), ReassemblyStatus::Incomplete);
+	auto bad = r.add(fragmentOf(bytes, 100, 2));
+	ASSERT_FALSE(bad.ok());
+	EXPECT_EQ(bad.error(), DecodeError::BadChecksum);
+	EXPECT_EQ(r.receivedCount(), 1);
+	EXPECT_FALSE(r.has(0));
+	EXPECT_FALSE(r.has(1));
+	EXPECT_FALSE(r.has(2));
+	EXPECT_TRUE(r.has(5));
+	EXPECT_EQ(r.newestLayer(), -1);
+	/* The real ones now: the layer completes, then the texture. */
+	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 0)), ReassemblyStatus::Incomplete);
+	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 1)), ReassemblyStatus::Incomplete);
+	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 2)), ReassemblyStatus::LayerComplete);
+	for (uint16_t i = 3; i < 10; ++i)
+		if (i != 5)
+			EXPECT_TRUE(r.add(fragmentOf(bytes, 100, i)).ok());
+	EXPECT_TRUE(r.complete());
+	EXPECT_TRUE(std::equal(r.bytes().begin(), r.bytes().end(), bytes.begin()));
+}
+
+TEST(Texture, LayerMarksOutsideTheTextureAreRefused)
+{
+	const auto bytes = randomBytes(1000, 7);
+	SessionParams s = layeredSession(bytes, 100, { 250, 600 });
+	TextureReassembler r;
+	for (auto ends : { std::array<uint32_t, 3>{ 250, 250, 0 }, { 0, 600, 0 }, { 250, 1000, 0 }, { 600, 250, 0 } }) {
+		SessionParams bad = s;
+		bad.layerEnd = ends;
+		EXPECT_EQ(r.begin(bad).error(), DecodeError::BadValue);
+	}
+	s.textureLayers = 5;
+	EXPECT_EQ(r.begin(s).error(), DecodeError::BadValue);
+	s.textureLayers = 0;
+	EXPECT_EQ(r.begin(s).error(), DecodeError::BadValue);
 }

@@ -2,6 +2,7 @@
 /* Host-side plain structs of the messages, one per type code. */
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <variant>
@@ -46,6 +47,36 @@ struct SessionParams {
 	uint16_t modelSize = 0;
 	uint16_t modelFragments = 0;
 	uint32_t modelCrc = 0;
+	/*
+	 * Version 2 only: the rectangle of the frame the texture covers (all 0 =
+	 * the whole frame; the receiver fills the rest from the crop's border),
+	 * and its layers: each a whole image file, coarse first, so that a thin
+	 * link shows a picture long before the texture is in. layerEnd and
+	 * layerCrc describe the first textureLayers - 1 layers; the last ends at
+	 * textureSize under textureCrc. Unused entries are 0.
+	 */
+	uint16_t cropX = 0;
+	uint16_t cropY = 0;
+	uint16_t cropWidth = 0;
+	uint16_t cropHeight = 0;
+	uint8_t textureLayers = 1;
+	/*
+	 * The format of the layers before the last: 0 = textureCodec, else a
+	 * TextureCodec value (a coarse layer of a few hundred bytes is better as
+	 * WebP, whose container is 20 bytes where AVIF's is 286). 0 with one layer.
+	 */
+	uint8_t coarseCodec = 0;
+	std::array<uint32_t, kMaxTextureLayers - 1> layerEnd{};
+	std::array<uint32_t, kMaxTextureLayers - 1> layerCrc{};
+
+	bool cropped() const { return cropWidth != 0; }
+	/* Bytes [layerBegin(i), layerEnd(i)) of the texture are layer i. */
+	uint32_t layerBegin(uint8_t i) const { return i == 0 ? 0 : layerEnd[i - 1]; }
+	uint32_t layerEndAt(uint8_t i) const { return i + 1 >= textureLayers ? textureSize : layerEnd[i]; }
+	TextureCodec layerCodec(uint8_t i) const
+	{
+		return i + 1 >= textureLayers || coarseCodec == 0 ? textureCodec : static_cast<TextureCodec>(coarseCodec);
+	}
 
 	bool operator==(const SessionParams &) const = default;
 };

@@ -144,9 +144,18 @@ struct SessionStarted {
 	uint32_t sessionId = 0;
 	SessionParams params;
 };
+/*
+ * A layer of the base texture is in and checked: its own image file. The
+ * last layer is the whole texture; an earlier one a coarser picture to show
+ * until a later one arrives. Layers may arrive out of order (a later one
+ * first, an earlier one never): each is delivered once, and only if newer
+ * than every one delivered before.
+ */
 struct TextureComplete {
 	std::vector<uint8_t> bytes;
 	SessionTime elapsed{ 0 };	/* since the session's first datagram */
+	uint8_t layer = 0;
+	bool last = true;
 };
 /* Newly resolved keyframes, oldest first; each frame number is delivered once per session. */
 struct KeyframesReceived {
@@ -209,6 +218,8 @@ struct ReceiverStats {
 	uint64_t modelErrors = 0;	/* fragments refused (another model id, inconsistent), bad CRCs, objects that did not decode or load */
 	uint64_t unknownModel = 0;	/* KEYFRAMEs with a MODEL record of a model we do not hold */
 	std::optional<SessionTime> textureTime;	/* first datagram to texture complete */
+	std::optional<SessionTime> firstLayerTime;	/* first datagram to the first decodable layer */
+	uint64_t textureLayers = 0;	/* layers delivered (a single-layer texture: 1) */
 };
 
 struct ReceiverPoll {
@@ -407,6 +418,8 @@ private:
 
 	TextureReassembler texture_;
 	Repair textureRepair_;
+	/* The newest texture layer delivered this session (-1: none yet). */
+	int deliveredLayer_ = -1;
 	/* Tracking began after the stream's first datagram: the texture pass may be over. */
 	bool joinedLate_ = false;
 

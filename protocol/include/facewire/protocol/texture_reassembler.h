@@ -2,6 +2,7 @@
 /* Rebuilds the base texture from fragments in any order, bounded by a maximum size. */
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -16,6 +17,7 @@ enum class ReassemblyStatus : uint8_t {
 	Incomplete,	/* accepted, more to come */
 	Duplicate,	/* already held (same bytes); nothing changed */
 	Complete,	/* every fragment is in and the CRC matched */
+	LayerComplete,	/* a layer before the last is in and its CRC matched: newestLayer() */
 };
 
 class TextureReassembler
@@ -34,17 +36,27 @@ public:
 	 * NoSession before begin(); Inconsistent when index, count or length do
 	 * not match the SESSION, or the bytes differ from an earlier copy of the
 	 * same fragment; BadChecksum when the last fragment completes a texture
-	 * whose CRC is wrong (all fragments are then dropped, to be sent again).
+	 * whose CRC is wrong (all fragments are then dropped, to be sent again),
+	 * or a layer whose CRC is wrong (its fragments are dropped).
 	 */
 	Result<ReassemblyStatus, DecodeError> add(const TextureFragment &fragment);
 
 	bool complete() const { return complete_; }
 	uint16_t receivedCount() const { return received_; }
+	bool has(uint16_t index) const { return index < have_.size() && have_[index]; }
 	/* The texture; only meaningful once complete(). */
 	std::span<const uint8_t> bytes() const { return bytes_; }
+	/*
+	 * The highest layer checked so far (-1: none): the whole texture's last
+	 * layer once complete(); an earlier one's bytes once its CRC matched.
+	 */
+	int newestLayer() const { return complete_ ? session_.textureLayers - 1 : newestLayer_; }
+	std::span<const uint8_t> layerBytes(uint8_t layer) const;
 
 private:
 	std::size_t expectedLength(uint16_t index) const;
+	/* Checks the layers before the last that fragment `index` touches; false on a CRC mismatch. */
+	bool checkLayers(uint16_t index, bool &newLayer);
 
 	uint32_t maxTextureSize_;
 	bool started_ = false;
@@ -53,6 +65,8 @@ private:
 	std::vector<uint8_t> bytes_;
 	std::vector<bool> have_;
 	uint16_t received_ = 0;
+	int newestLayer_ = -1;
+	std::array<bool, kMaxTextureLayers> layerChecked_{};
 };
 
 } /* namespace facewire::protocol */

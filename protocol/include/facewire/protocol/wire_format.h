@@ -50,10 +50,18 @@ inline constexpr uint8_t kFlagCrc = 0x02;
 inline constexpr uint8_t kFlagLong = 0x04;
 inline constexpr uint8_t kFlagsKnownV2 = kFlagCrc | kFlagLong;
 
-/* SESSION body; v2 appends maxDelay (2), residualBound (2), modelId (1), modelSize (2), modelFragments (2), modelCrc (4). */
+/*
+ * SESSION body; v2 appends maxDelay (2), residualBound (2), modelId (1),
+ * modelSize (2), modelFragments (2), modelCrc (4), the texture's crop (4 x
+ * 2), its layer count (1), a reserved byte, then an end and a CRC (4 + 4) for
+ * each layer but the last: 63 bytes for one layer, 87 for four.
+ */
 inline constexpr std::size_t kSessionBodySize = 40;
-inline constexpr std::size_t kSessionV2Extra = 13;
+inline constexpr std::size_t kSessionV2Extra = 23;
 inline constexpr std::size_t kSessionV2BodySize = kSessionBodySize + kSessionV2Extra;
+inline constexpr std::size_t kSessionLayerMarkSize = 8;
+/* A progressive texture's most layers (docs/protocol.md 11.16). */
+inline constexpr uint8_t kMaxTextureLayers = 4;
 /* What a v2 SESSION may declare (docs/protocol.md 11.3). */
 inline constexpr uint16_t kMaxDelayMs = 2000;
 inline constexpr uint16_t kMaxModelSize = 16384;
@@ -187,7 +195,7 @@ static_assert(kFragmentHeaderSize == 2 + 2 + 2);
 static_assert(kKeyframeBodyFixedSize == 1 + 4);
 static_assert(kByeBodySize == 4 + 1);
 static_assert(kShortHeaderSize == 1 + 1 + 1 + 2 + 2);
-static_assert(kSessionV2Extra == 2 + 2 + 1 + 2 + 2 + 4);
+static_assert(kSessionV2Extra == 2 + 2 + 1 + 2 + 2 + 4 + 2 + 2 + 2 + 2 + 1 + 1);
 static_assert(kNackFixedSize == 2 + 1 && kNackRangeSize == 2 + 2);
 static_assert(kOverhead + kNackFixedSize + kMaxNackRanges * kNackRangeSize == 146);
 static_assert(kHeartbeatBodySize == 1 + 1 + 2 + 4 + 4 + 4 + 4 + 4 + 8 + 8 + 8);
