@@ -272,6 +272,8 @@ void ReceiverCore::onSessionStarted(const proto::SessionStarted &s, CoreClock::t
 	playout_ = Playout(pc);
 	track_ = FeatureTrack();
 	texture_.clear();
+	textureLayer_ = -1;
+	reconLayer_ = -1;
 	recon_.reset();
 	baseFv_.reset();
 	byeFrame_.reset();
@@ -291,9 +293,19 @@ void ReceiverCore::handle(const proto::ReceiverEvent &event, CoreClock::time_poi
 		onSessionStarted(*s, now);
 	} else if (const auto *t = std::get_if<proto::TextureComplete>(&event)) {
 		texture_ = t->bytes;
-		if (!timings_.empty())
-			timings_.back().textureAt = secondsSince(now);
-		FW_LOG(Proto, info, "base texture complete: {} bytes after {} ms", texture_.size(), t->elapsed.count() / 1000);
+		textureLayer_ = t->layer;
+		if (!timings_.empty()) {
+			if (t->last)
+				timings_.back().textureAt = secondsSince(now);
+			if (timings_.back().firstLayerAt < 0)
+				timings_.back().firstLayerAt = secondsSince(now);
+		}
+		if (t->last)
+			FW_LOG(Proto, info, "base texture complete: layer {}, {} bytes after {} ms", t->layer, texture_.size(),
+			       t->elapsed.count() / 1000);
+		else
+			FW_LOG(Proto, info, "base texture layer {}: {} bytes after {} ms, shown until a finer one is in", t->layer,
+			       texture_.size(), t->elapsed.count() / 1000);
 		maybeCreateReconstructor(now);
 	} else if (const auto *k = std::get_if<proto::KeyframesReceived>(&event)) {
 		for (const auto &r : k->records) {
@@ -331,8 +343,11 @@ void ReceiverCore::handle(const proto::ReceiverEvent &event, CoreClock::time_poi
 
 void ReceiverCore::maybeCreateReconstructor(CoreClock::time_point now)
 {
-	if (recon_ || texture_.empty() || !haveSession_ || !baseFv_)
+	if ((recon_ && reconLayer_ >= textureLayer_) || texture_.empty() || !haveSession_ || !baseFv_)
 		return;
+	/* A cropped texture covers only its rectangle of the frame (docs/protocol.md 11.16). */
+	const int targetW = params_.cropped() ? params_.cropWidth : params_.width;
+	const int targetH = params_.cropped() ? params_.cropHeight : params_.height;
 	const common::FeatureVector baseFv = *baseFv_;
 	/*
 	 * The image header is read before anything is decoded: a small file
@@ -342,37 +357,46 @@ void ReceiverCore::maybeCreateReconstructor(CoreClock::time_point now)
 	 */
 	auto header = common::peekImageHeader(texture_);
 	const auto shapeOk = [&](int w, int h) {
-		return w > 0 && h > 0 && w <= params_.width && h <= params_.height &&
-		       std::abs(static_cast<double>(w) * params_.height - static_cast<double>(h) * params_.width) <=
-			       0.02 * static_cast<double>(params_.width) * params_.height;
+		return w > 0 && h > 0 && w <= targetW && h <= targetH &&
+		       std::abs(static_cast<double>(w) * targetH - static_cast<double>(h) * targetW) <=
+			       0.02 * static_cast<double>(targetW) * targetH;
 	};
-	const bool codecOk = header && static_cast<uint8_t>(header->codec) == static_cast<uint8_t>(params_.textureCodec);
+	/* Each layer is the format the SESSION names for it: the coarse ones may differ from the last. */
+	const proto::TextureCodec wanted = params_.layerCodec(static_cast<uint8_t>(std::max(textureLayer_, 0)));
+	const bool codecOk = header && static_cast<uint8_t>(header->codec) == static_cast<uint8_t>(wanted);
 	if (!header || !codecOk || !shapeOk(static_cast<int>(header->width), static_cast<int>(header->height))) {
 		++texturesRefused_;
 		FW_LOG(Proto, warn, "base texture refused before decoding: {}", !header
 			? fmt::format("not a JPEG, PNG, WebP or AVIF header ({})", common::toString(header.error()))
 			: !codecOk ? fmt::format("a {} file, the SESSION says codec {}", common::toString(header->codec),
-						 static_cast<int>(params_.textureCodec))
+						 static_cast<int>(wanted))
 			: fmt::format("it declares {}x{}, not {}x{} or a smaller picture of its shape", header->width,
-				      header->height, params_.width, params_.height));
+				      header->height, targetW, targetH));
 		texture_.clear();
 		return;
 	}
-	const common::ImageLimits limits{ params_.width, params_.height,
-					  static_cast<uint64_t>(params_.width) * params_.height };
+	const common::ImageLimits limits{ static_cast<uint32_t>(targetW), static_cast<uint32_t>(targetH),
+					  static_cast<uint64_t>(targetW) * static_cast<uint64_t>(targetH) };
 	auto decoded = common::decodeImage(texture_, limits);
 	if (!decoded || !shapeOk(decoded->bgr.cols, decoded->bgr.rows)) {
 		++texturesRefused_;
 		FW_LOG(Proto, warn, "base texture does not decode to {}x{} or a smaller picture of its shape: {}",
-		       params_.width, params_.height, decoded ? "another size" : common::toString(decoded.error()));
+		       targetW, targetH, decoded ? "another size" : common::toString(decoded.error()));
 		texture_.clear();
 		return;
 	}
 	cv::Mat base = decoded->bgr;
-	if (base.cols != params_.width || base.rows != params_.height) {
+	if (base.cols != targetW || base.rows != targetH) {
 		/* A thin link's texture may be smaller, at the frame's aspect ratio (docs/protocol.md): scale it up. */
 		cv::Mat full;
-		cv::resize(base, full, cv::Size(params_.width, params_.height), 0, 0, cv::INTER_CUBIC);
+		cv::resize(base, full, cv::Size(targetW, targetH), 0, 0, cv::INTER_CUBIC);
+		base = full;
+	}
+	if (params_.cropped()) {
+		/* Outside the crop: its border repeated outwards, the one fill SESSION v2 defines. */
+		cv::Mat full;
+		cv::copyMakeBorder(base, full, params_.cropY, params_.height - params_.cropY - params_.cropHeight,
+				   params_.cropX, params_.width - params_.cropX - params_.cropWidth, cv::BORDER_REPLICATE);
 		base = full;
 	}
 	ReconstructorConfig rc;
@@ -383,8 +407,11 @@ void ReceiverCore::maybeCreateReconstructor(CoreClock::time_point now)
 		FW_LOG(Proto, error, "reconstruction: {}", r.error());
 		return;
 	}
+	/* A finer layer replaces the coarse one from the next frame on; the first also primes the output. */
+	if (!recon_)
+		frame_ = base.clone();
 	recon_ = std::move(*r);
-	frame_ = base.clone();
+	reconLayer_ = textureLayer_;
 	(void)now;
 }
 
@@ -477,6 +504,11 @@ nlohmann::json ReceiverCore::statsJson() const
 			{ "unshown_at_bye", unshownAtBye_ } };
 	j["texture_ms"] = s.textureTime ? nlohmann::json(static_cast<double>(s.textureTime->count()) / 1000.0)
 					: nlohmann::json(nullptr);
+	/* A progressive texture shows its first layer long before the whole is in. */
+	j["texture_first_layer_ms"] = s.firstLayerTime
+		? nlohmann::json(static_cast<double>(s.firstLayerTime->count()) / 1000.0)
+		: nlohmann::json(nullptr);
+	j["texture_layers"] = s.textureLayers;
 	j["nacks_sent"] = s.nacksSent;
 	j["requests_sent"] = s.requestsSent;
 	j["models_received"] = s.modelsReceived;
@@ -522,6 +554,7 @@ nlohmann::json ReceiverCore::statsJson() const
 		auto at = [](double v) { return v < 0 ? nlohmann::json(nullptr) : nlohmann::json(v); };
 		timings.push_back({ { "session_id", fmt::format("{:08x}", t.id) }, { "heard_s", at(t.heardAt) },
 				    { "started_s", at(t.startedAt) }, { "texture_s", at(t.textureAt) },
+				    { "first_layer_s", at(t.firstLayerAt) },
 				    { "first_frame_s", at(t.firstFrameAt) } });
 	}
 	j["session_timings"] = timings;

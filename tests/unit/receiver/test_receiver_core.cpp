@@ -9,6 +9,7 @@
 
 #include "facewire/common/image_codec.h"
 #include "facewire/common/quantization.h"
+#include "facewire/protocol/crc32c.h"
 #include "facewire/protocol/keyframe_coding.h"
 #include "facewire/protocol/sender_session.h"
 #include "facewire/receiver/receiver_core.h"
@@ -380,4 +381,121 @@ TEST(ReceiverCore, RepliesGoToTheLiveSenderAndGarbageGetsNothing)
 	p.run(500ms, 1500ms);
 	EXPECT_EQ(p.toOthers, 0u);
 	EXPECT_TRUE(p.core->session().senderValidated());
+}
+
+TEST(ReceiverCore, ACoarseLayerRendersFirstThenTheFinestOverTheCrop)
+{
+	/* Layer 0: a 40x56 WebP; layer 1: a 160x224 AVIF; both of the crop's shape, 160x224 at (176, 144). */
+	const std::vector<uint8_t> coarse = encoded({ 40, 56 }, common::ImageCodec::WebP);
+	const std::vector<uint8_t> fine = encoded({ 160, 224 }, common::ImageCodec::Avif);
+	std::vector<uint8_t> texture = coarse;
+	texture.insert(texture.end(), fine.begin(), fine.end());
+	proto::SessionParams sp = params(512, 512, proto::TextureCodec::Avif);
+	sp.cropX = 176;
+	sp.cropY = 144;
+	sp.cropWidth = 160;
+	sp.cropHeight = 224;
+	sp.textureLayers = 2;
+	sp.coarseCodec = static_cast<uint8_t>(proto::TextureCodec::Webp);
+	sp.layerEnd[0] = static_cast<uint32_t>(coarse.size());
+	sp.layerCrc[0] = proto::crc32c(coarse);
+
+	receiver::ReceiverCoreConfig cc;
+	cc.session.challengeKey = proto::TokenKey{ 3 };
+	CountingSink::Log log;
+	std::vector<std::unique_ptr<receiver::FrameSink>> sinks;
+	sinks.push_back(std::make_unique<CountingSink>(log));
+	receiver::ReceiverCore core(cc, std::move(sinks), t0);
+	proto::SenderConfig sc = Pair::senderConfig(0x1a7e);
+	sc.wireVersion = proto::kVersion2;
+	proto::SenderSession sender(sc);
+	ASSERT_TRUE(sender.start(sp, texture, 0us).ok());
+
+	/* The fragments of the finest layer are held until the coarse one shows. */
+	const uint32_t coarseFragments = (sp.layerEnd[0] + sender.params().fragmentSize - 1) / sender.params().fragmentSize;
+	std::vector<std::vector<uint8_t>> heldBack;
+	uint32_t frame = 0;
+	auto run = [&](proto::SessionTime from, proto::SessionTime to, bool release) {
+		for (proto::SessionTime t = from; t < to; t += 1ms) {
+			if (t.count() % 100000 == 0) {
+				EXPECT_TRUE(sender.pushKeyframe({ frame, common::quantise(test::clipFace(), 0.5f) }, t).ok());
+				frame += 3;
+			}
+			std::vector<std::vector<uint8_t>> now;
+			for (auto &o : sender.poll(t)) {
+				auto d = proto::decodeDatagram(o.bytes);
+				const auto *f = d ? std::get_if<proto::TextureFragment>(&d->message) : nullptr;
+				if (f && f->index >= coarseFragments && !release)
+					heldBack.push_back(o.bytes);
+				else
+					now.push_back(o.bytes);
+			}
+			if (release) {
+				for (auto &b : heldBack)
+					now.push_back(b);
+				heldBack.clear();
+			}
+			for (auto &b : now)
+				for (auto &o : core.onDatagram(kSender, b, t0 + t).send)
+					sender.onDatagram(kReceiver, o.bytes, t);
+			for (auto &o : core.tick(t0 + t).send)
+				sender.onDatagram(kReceiver, o.bytes, t);
+		}
+	};
+	run(0us, 1s, false);
+	auto stats = core.statsJson();
+	EXPECT_EQ(core.texturesRefused(), 0u);
+	EXPECT_EQ(stats["texture_layers"].get<int>(), 1);
+	EXPECT_FALSE(stats["texture_first_layer_ms"].is_null());
+	EXPECT_TRUE(stats["texture_ms"].is_null());
+	const int early = stats["frames"]["reconstructed"].get<int>();
+	EXPECT_GT(early, 0);
+	run(1s, 2s, true);
+	stats = core.statsJson();
+	EXPECT_EQ(core.texturesRefused(), 0u);
+	EXPECT_EQ(stats["texture_layers"].get<int>(), 2);
+	EXPECT_FALSE(stats["texture_ms"].is_null());
+	EXPECT_GT(stats["frames"]["reconstructed"].get<int>(), early);
+	ASSERT_FALSE(log.opens.empty());
+	EXPECT_EQ(log.opens.front(), cv::Size(512, 512));
+	EXPECT_EQ(log.opens.size(), 1u);
+}
+
+TEST(ReceiverCore, ALayerOfAnotherFormatThanItsSessionSaysIsRefused)
+{
+	/* The SESSION says its coarse layer is WebP; it is AVIF. The last layer, AVIF as said, still maps. */
+	const std::vector<uint8_t> coarse = encoded({ 32, 32 }, common::ImageCodec::Avif);
+	const std::vector<uint8_t> fine = encoded({ 128, 128 }, common::ImageCodec::Avif);
+	std::vector<uint8_t> texture = coarse;
+	texture.insert(texture.end(), fine.begin(), fine.end());
+	proto::SessionParams sp = params(128, 128, proto::TextureCodec::Avif);
+	sp.textureLayers = 2;
+	sp.coarseCodec = static_cast<uint8_t>(proto::TextureCodec::Webp);
+	sp.layerEnd[0] = static_cast<uint32_t>(coarse.size());
+	sp.layerCrc[0] = proto::crc32c(coarse);
+	receiver::ReceiverCoreConfig cc;
+	cc.session.challengeKey = proto::TokenKey{ 3 };
+	CountingSink::Log log;
+	std::vector<std::unique_ptr<receiver::FrameSink>> sinks;
+	sinks.push_back(std::make_unique<CountingSink>(log));
+	receiver::ReceiverCore core(cc, std::move(sinks), t0);
+	proto::SenderConfig sc = Pair::senderConfig(0x1a7f);
+	sc.wireVersion = proto::kVersion2;
+	proto::SenderSession sender(sc);
+	ASSERT_TRUE(sender.start(sp, texture, 0us).ok());
+	uint32_t frame = 0;
+	for (proto::SessionTime t = 0us; t < 1500ms; t += 1ms) {
+		if (t.count() % 100000 == 0) {
+			EXPECT_TRUE(sender.pushKeyframe({ frame, common::quantise(test::clipFace(), 0.5f) }, t).ok());
+			frame += 3;
+		}
+		for (auto &o : sender.poll(t))
+			for (auto &r : core.onDatagram(kSender, o.bytes, t0 + t).send)
+				sender.onDatagram(kReceiver, r.bytes, t);
+		for (auto &r : core.tick(t0 + t).send)
+			sender.onDatagram(kReceiver, r.bytes, t);
+	}
+	EXPECT_GE(core.texturesRefused(), 1u);
+	EXPECT_EQ(core.statsJson()["texture_layers"].get<int>(), 2);
+	EXPECT_GT(core.statsJson()["frames"]["reconstructed"].get<int>(), 0);
 }

@@ -122,6 +122,9 @@ private:
 	FeatureTrack track_;
 	Playout playout_;
 	std::vector<uint8_t> texture_;
+	/* The layer texture_ holds, and the one the reconstructor maps (-1: none). */
+	int textureLayer_ = -1;
+	int reconLayer_ = -1;
 	std::unique_ptr<Reconstructor> recon_;
 	std::optional<common::FeatureVector> baseFv_;
 	cv::Mat frame_;
@@ -145,7 +148,7 @@ private:
 
 	struct SessionTiming {
 		uint32_t id = 0;
-		double heardAt = -1, startedAt = -1, textureAt = -1, firstFrameAt = -1;
+		double heardAt = -1, startedAt = -1, textureAt = -1, firstLayerAt = -1, firstFrameAt = -1;
 	};
 	std::deque<SessionTiming> timings_;
 
