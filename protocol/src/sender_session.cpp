@@ -20,10 +20,20 @@ constexpr SessionTime kRateWindow = std::chrono::seconds(1);
  * ones that leave the window (intra ones, noisier records).
  */
 constexpr std::size_t kKeyframeHeadroom = 1;
+/*
+ * Keyframes wait behind a coarse texture layer at most this long from the
+ * session's start: that layer is sized to arrive in about 1.5 s, and one
+ * that takes longer (a link slower than configured) must not stall them.
+ */
+constexpr SessionTime kCoarseFirstLimit = std::chrono::seconds(3);
 /* Assumed size of one record until full-sized keyframe datagrams were sent (an intra one is ~150). */
 constexpr std::size_t kAssumedRecordSize = 100;
-/* Smallest automatic fragment: below this, headers dominate. */
-constexpr uint16_t kMinAutoFragment = 64;
+/*
+ * Smallest automatic fragment: below this, headers dominate (41 bytes of
+ * UDP/IP, v2 header and fragment header each; at 64 bytes they were 39% of
+ * a 4 kbit/s texture on the wire).
+ */
+constexpr uint16_t kMinAutoFragment = 200;
 
 /* Reported loss below which the second redundant record is dropped (a loss every 50 datagrams). */
 constexpr double kLowLoss = 0.02;
@@ -55,6 +65,16 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 			 */
 			const double eighth = bytesPerSecond() / 8 - double(config_.ipHeaderSize + kOverhead + kFragmentHeaderSize);
 			fragmentSize = static_cast<uint16_t>(std::clamp<double>(eighth, kMinAutoFragment, kMaxFragmentPayload));
+			/*
+			 * A layered texture's coarse layer in fragments of its own, as
+			 * near that size as divide it evenly: its last one carries
+			 * little of the next layer, which would only delay it.
+			 */
+			if (params.textureLayers > 1 && params.layerEnd[0] > 0) {
+				const uint32_t coarse = params.layerEnd[0];
+				const uint32_t pieces = (coarse + fragmentSize - 1) / fragmentSize;
+				fragmentSize = static_cast<uint16_t>((coarse + pieces - 1) / pieces);
+			}
 		}
 	}
 	auto fragmenter = TextureFragmenter::create(std::move(texture), params.textureCodec, fragmentSize);
@@ -295,6 +315,18 @@ SenderSession::SendVerdict SenderSession::trySend(std::vector<Outgoing> &out, co
 	return SendVerdict::Sent;
 }
 
+bool SenderSession::coarseLayerPending(SessionTime now) const
+{
+	if (!limited() || params_.textureLayers < 2 || stats_.texturePasses > 0 || now - started_ >= kCoarseFirstLimit)
+		return false;
+	return !passIndex_ || *passIndex_ <= coarseLastFragment();
+}
+
+uint32_t SenderSession::coarseLastFragment() const
+{
+	return params_.textureLayers < 2 ? 0 : (params_.layerEnd[0] - 1) / params_.fragmentSize;
+}
+
 std::vector<Outgoing> SenderSession::poll(SessionTime now)
 {
 	std::vector<Outgoing> out;
@@ -304,6 +336,16 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 	expirePeers(now);
 	/* The rate's wake-ups count from this poll: one that found the link full is not asked again at once. */
 	refill(now);
+
+	/*
+	 * A receiver shows nothing before a texture: on a rated link the coarse
+	 * layer of a layered one goes first, keyframes after the session's
+	 * first (the base frame's, which maps it) waiting behind it, and no
+	 * SESSION repeat to a destination that answers (it holds the SESSION).
+	 */
+	const bool coarseFirst = coarseLayerPending(now);
+	if (now >= nextSession_ && coarseFirst && destinationHoldsSession())
+		nextSession_ = now + config_.sessionRepeat;
 
 	/* SESSION first: nothing else means anything to a receiver without it. */
 	const uint32_t sessionSequence = sequence_;
@@ -319,10 +361,10 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 	}
 
 	if (config_.maxDelay.count() > 0) {
-		if (keyframesDue(now))
+		if (keyframesDue(now) && (!coarseFirst || stats_.keyframesSent == 0))
 			sendHeldKeyframes(out, now, Lane::Priority);
 	}
-	while (config_.maxDelay.count() == 0 && !keyframes_.empty()) {
+	while (config_.maxDelay.count() == 0 && !keyframes_.empty() && (!coarseFirst || stats_.keyframesSent == 0)) {
 		const uint32_t keyframeSequence = sequence_;
 		const SendVerdict v = trySend(out, Message{ keyframes_.front().message }, std::nullopt, Lane::Priority, now);
 		if (v == SendVerdict::EncodeFailed) {
@@ -352,6 +394,9 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 	 */
 	for (const PeerId id : challengeOrder(now)) {
 		Peer &p = peers_.at(id);
+		/* The destination has the SESSION and waits for the coarse layer more than for its handshake. */
+		if (coarseFirst && destination_ == id && p.reportsSession)
+			continue;
 		Heartbeat h = heartbeat();
 		h.challenge = pathToken(config_.tokenKey, id, config_.sessionId);
 		h.response = p.challenge;
@@ -417,7 +462,15 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 	for (auto &[id, p] : peers_) {
 		while (!p.repairQueue.empty()) {
 			const uint16_t index = p.repairQueue.front();
-			if (trySend(out, Message{ texture_->fragment(index) }, id, Lane::Texture, now) != SendVerdict::Sent) {
+			/* The destination's pass has yet to reach it: that sends it anyway (a thin link's receiver asks early). */
+			if (passIndex_ && index >= *passIndex_ && destination_ == id) {
+				p.repairQueue.pop_front();
+				p.queued[index] = false;
+				continue;
+			}
+			const bool coarse = coarseLayerPending(now) && index <= coarseLastFragment();
+			if (trySend(out, Message{ texture_->fragment(index) }, id, coarse ? Lane::Priority : Lane::Texture, now) !=
+			    SendVerdict::Sent) {
 				blocked = true;
 				break;
 			}
@@ -445,7 +498,9 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 			(void)sendBaseKeyframe(out, std::nullopt, now);
 	}
 	while (!blocked && passIndex_) {
-		if (trySend(out, Message{ texture_->fragment(*passIndex_) }, std::nullopt, Lane::Texture, now) != SendVerdict::Sent) {
+		/* The coarse layer's fragments with the keyframes' priority: only the hard one-second limit. */
+		const Lane lane = coarseLayerPending(now) ? Lane::Priority : Lane::Texture;
+		if (trySend(out, Message{ texture_->fragment(*passIndex_) }, std::nullopt, lane, now) != SendVerdict::Sent) {
 			blocked = true;
 			break;
 		}
@@ -803,6 +858,14 @@ void SenderSession::onLossReport(PeerId id, Peer &p, const Heartbeat &h, Session
 	p.lastLost = h.lost;
 	p.echoedAtReport = echoed;
 	adaptRedundancy(now);
+}
+
+bool SenderSession::destinationHoldsSession() const
+{
+	if (config_.groupDestination || !destination_)
+		return false;
+	const auto it = peers_.find(*destination_);
+	return it != peers_.end() && (it->second.handshaken || it->second.reportsSession);
 }
 
 bool SenderSession::destinationAnswers() const
@@ -1269,6 +1332,12 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 			p->baseSent = false;
 			p->challenge = h->challenge;
 		}
+		/*
+		 * Whether it holds the SESSION, from one that sees the stream: only
+		 * to spare a thin link the repeat while the coarse layer goes.
+		 */
+		if (echoValid(h->echoSequence))
+			p->reportsSession = (h->state & kStateHasSession) != 0;
 		/* Loss reports count only from peers that proved themselves. */
 		if (p->handshaken) {
 			p->repairsSequences = (h->state & kStateSequenceRepair) != 0;

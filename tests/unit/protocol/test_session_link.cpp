@@ -9,6 +9,7 @@
 #include <set>
 #include <vector>
 
+#include "facewire/protocol/crc32c.h"
 #include "facewire/protocol/keyframe_coding.h"
 #include "facewire/protocol/receiver_session.h"
 #include "facewire/protocol/sender_session.h"
@@ -142,6 +143,7 @@ struct Link {
 				texture.clear();
 			} else if (auto *t = std::get_if<TextureComplete>(&e)) {
 				texture = t->bytes;
+				layers.push_back({ t->layer, t->last, t->elapsed, t->bytes.size() });
 			} else if (auto *k = std::get_if<KeyframesReceived>(&e)) {
 				for (auto &r : k->records) {
 					/* Only the base frame's record comes again (with texture passes), unchanged. */
@@ -183,6 +185,13 @@ struct Link {
 	std::map<uint32_t, KeyframeRecord> pushed;
 	std::map<uint32_t, KeyframeRecord> records;
 	std::vector<uint8_t> texture;
+	struct Layer {
+		uint8_t layer;
+		bool last;
+		SessionTime elapsed;
+		std::size_t bytes;
+	};
+	std::vector<Layer> layers;	/* TextureComplete events, in order */
 	std::set<uint32_t> named;
 	std::vector<uint32_t> sessions;
 	std::vector<ClockReport> clocks;
@@ -1483,4 +1492,48 @@ TEST(SessionLinkV2, AnOldRecordBesideAMissingReferenceDoesNotLoopTheReceiver)
 	EXPECT_EQ(link.records.count(3), 1u);
 	link.run(106s + 50ms, 109s);
 	EXPECT_GT(link.records.size(), delivered);
+}
+
+/* A layered texture (docs/protocol.md 11.16) on a 4 kbit/s link: the coarse layer first, in about a second. */
+TEST(SessionLinkV2, TheCoarseLayerArrivesFirstOnAThinLink)
+{
+	SenderConfig sc = senderConfig(0xc0a5e);
+	sc.wireVersion = kVersion2;
+	sc.maxKbps = 4;
+	sc.redundancy = 1;
+	sc.sessionRepeatHandshaken = 30s; /* as the daemon's to a unicast destination */
+	const auto tex = makeTexture(4000, 9);
+	SessionParams p = baseParams();
+	p.textureLayers = 2;
+	p.layerEnd[0] = 500;
+	p.layerCrc[0] = crc32c(std::span<const uint8_t>(tex).first(500));
+	p.cropX = 64;
+	p.cropY = 32;
+	p.cropWidth = 384;
+	p.cropHeight = 448;
+	/* In order: a fragment ahead of the SESSION is dropped, and its repair waits for the NACK. */
+	Link link(sc, {}, {}, {}, 3);
+	ASSERT_TRUE(link.sender.start(p, tex, 0us).ok());
+	link.sender.setDestination(link.receiverId);
+	/* A keyframe a second: what 4 kbit/s carries beside a texture (the real stream needs the budget knob). */
+	link.periodMs = 1000;
+	link.run(0us, 40s);
+
+	ASSERT_EQ(link.layers.size(), 2u);
+	EXPECT_EQ(link.layers[0].layer, 0);
+	EXPECT_FALSE(link.layers[0].last);
+	EXPECT_EQ(link.layers[0].bytes, 500u);
+	/* SESSION, the base keyframe, a challenge reply and 3 fragments (200, 200, 100): two windows, the second at 1 s. */
+	EXPECT_LT(link.layers[0].elapsed, 1500ms);
+	EXPECT_EQ(link.layers[1].layer, 1);
+	EXPECT_TRUE(link.layers[1].last);
+	/* The rest at what the keyframes leave of the link: a fragment of 167 bytes a second. */
+	EXPECT_LT(link.layers[1].elapsed, 30s);
+	EXPECT_EQ(link.texture, std::vector<uint8_t>(tex.begin() + 500, tex.end()));
+	EXPECT_EQ(link.receiver.params().cropWidth, 384);
+	/* Never over the link, and the keyframes held behind the coarse layer all came in. */
+	EXPECT_LE(link.sender.stats().maxWindowBytes, 500u);
+	EXPECT_EQ(link.sender.stats().keyframesDropped, 0u);
+	for (const auto &[frame, r] : link.pushed)
+		EXPECT_TRUE(link.records.count(frame)) << frame;
 }

@@ -308,6 +308,8 @@ private:
 		bool reported = false;
 		bool measured = false;	/* two reports: one interval's loss is known */
 		bool hasTexture = false;
+		/* Its last HEARTBEAT that echoed the stream said it holds the SESSION. */
+		bool reportsSession = false;
 		uint32_t lastDatagrams = 0, lastLost = 0;
 		double loss = 0;
 		/* Datagrams sent before the newest it had seen at its last report (index, not sequence). */
@@ -345,6 +347,11 @@ private:
 	SessionTime slipInterval() const;
 	SessionTime replyGap(const Peer &p) const;
 	SessionTime shareReady(int bucket) const;
+	/* The first pass of a layered texture's coarse layer is still going out on a rated link (docs/protocol.md 11.16). */
+	bool coarseLayerPending(SessionTime now) const;
+	/* The unicast destination answers, or says it holds the SESSION (echoing the stream). */
+	bool destinationHoldsSession() const;
+	uint32_t coarseLastFragment() const;
 	Peer *peer(PeerId id, SessionTime now);
 	void expirePeers(SessionTime now);
 	void queueRepair(Peer &p, uint16_t index, SessionTime now);
