@@ -94,6 +94,13 @@ int main(int argc, char **argv)
 		       "JPEG without one)")
 		->check(CLI::IsMember({ "auto", "avif", "webp", "jpeg" }))
 		->capture_default_str();
+	app.add_flag("!--no-progressive-texture", cfg.progressiveTexture,
+		     "With a budget, send the texture as one layer instead of a coarse one first (v2)");
+	app.add_option("--texture-crop", cfg.textureCrop,
+		       "Texture covers the face box grown by this much of its size on each side (v2; default: 0.5 with a "
+		       "budget, the whole frame without)")
+		->check(CLI::Range(0.0, 100.0));
+	app.add_flag("--no-texture-crop", cfg.textureCropOff, "The texture always covers the whole frame");
 	app.add_flag("!--no-smooth", cfg.stream.smooth, "Send the detector's raw landmarks");
 	app.add_flag("--smooth-selection-only", cfg.stream.smoothSelectionOnly, "Smooth only what the selector sees");
 	app.add_option("--model", cfg.stream.modelPath, "dlib 68-point shape predictor")->capture_default_str();

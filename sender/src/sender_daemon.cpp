@@ -124,6 +124,9 @@ private:
 	std::size_t textureBytes_ = 0;
 	cv::Size textureSize_;
 	int textureQuality_ = 0;
+	std::size_t textureLayers_ = 0;
+	std::size_t textureFirstLayer_ = 0;
+	cv::Rect textureCrop_;
 	common::ImageCodec textureCodec_ = common::ImageCodec::Jpeg;
 };
 
@@ -423,7 +426,20 @@ void SenderDaemon::onFrameTick()
 	if (r.faceFound && !session_->running()) {
 		/* The first face frame is the base texture (and the first keyframe). */
 		/* On a thin link the texture must arrive in seconds, not minutes: it gets a budget. */
-		const std::size_t budget = config_.textureBytes > 0 ? config_.textureBytes : textureBudget(config_.maxKbps);
+		const bool v2 = sessionConfig_.wireVersion == proto::kVersion2;
+		const bool progressive = v2 && config_.progressiveTexture;
+		/*
+		 * Progressive: the coarse layer takes what 2 s of half the link
+		 * carry (500 B at 4 kbit/s: with the SESSION and the base keyframe,
+		 * two one-second windows of the link, so it is in after about 1 s);
+		 * the whole texture up to 16 s.
+		 */
+		const std::size_t budget = config_.textureBytes > 0 ? config_.textureBytes
+					 : progressive		    ? progressiveTextureBudget(config_.maxKbps)
+								    : textureBudget(config_.maxKbps);
+		const std::size_t coarse = !progressive || budget == 0 ? 0
+					 : config_.maxKbps > 0	     ? textureBudget(config_.maxKbps, 2.0)
+								     : budget / 6;
 		TextureEncoderConfig tc;
 		tc.format = config_.textureFormat == TextureFormat::Auto && budget == 0 ? TextureFormat::Jpeg
 											 : config_.textureFormat;
@@ -433,20 +449,40 @@ void SenderDaemon::onFrameTick()
 		const cv::Rect face = cv::Rect(common::landmarkBox(r.points, 0.1f)) & cv::Rect({}, frame.bgr.size());
 		if (!face.empty())
 			tc.scoreRegion = face;
+		LayeredTextureConfig lc;
+		lc.texture = tc;
+		lc.coarseBytes = coarse;
+		/* Thin links spend their texture bytes on the head, not on the room behind it. */
+		const double margin = config_.textureCropOff ? -1.0 : config_.textureCrop >= 0 ? config_.textureCrop
+							 : budget > 0 ? 0.5 : -1.0;
+		if (v2 && margin >= 0) {
+			const cv::Rect crop = textureCrop(common::landmarkBox(r.points), frame.bgr.size(), margin);
+			if (!crop.empty())
+				lc.crop = crop;
+		}
 		const auto encodeStart = Clock::now();
-		TextureImage tex = encodeTexture(frame.bgr, tc);
-		if (tex.size != frame.bgr.size() || tex.quality != config_.stream.textureQuality || budget > 0)
-			FW_LOG(Proto, info, "base texture within {} bytes: {} {}x{} at quality {} ({} encodes, {:.0f} ms)",
-			       budget, common::toString(tex.codec), tex.size.width, tex.size.height, tex.quality, tex.encodes,
+		LayeredTexture tex = encodeLayeredTexture(frame.bgr, lc);
+		const TextureImage &finest = tex.layers.back();
+		if (finest.size != frame.bgr.size() || finest.quality != config_.stream.textureQuality || budget > 0)
+			FW_LOG(Proto, info, "base texture within {} bytes: {} {}x{} at quality {} over {}x{}+{}+{}, {} layer(s) "
+			       "({} B first) in {:.0f} ms",
+			       budget, common::toString(tex.codec), finest.size.width, finest.size.height, finest.quality,
+			       tex.crop.width, tex.crop.height, tex.crop.x, tex.crop.y, tex.layers.size(),
+			       tex.layers.front().bytes.size(),
 			       std::chrono::duration<double, std::milli>(Clock::now() - encodeStart).count());
 		proto::SessionParams params = sessionParams(config_.stream, frame.bgr.size(), source_->fps(), f);
 		/* A receiver refuses a texture that is not the format its SESSION names. */
 		params.textureCodec = wireCodec(tex.codec);
-		textureBytes_ = tex.bytes.size();
-		textureSize_ = tex.size;
-		textureQuality_ = tex.quality;
+		tex.describe(params);
+		std::vector<uint8_t> textureBytes = tex.bytes();
+		textureBytes_ = textureBytes.size();
+		textureSize_ = finest.size;
+		textureQuality_ = finest.quality;
 		textureCodec_ = tex.codec;
-		auto started = session_->start(params, std::move(tex.bytes), now());
+		textureLayers_ = tex.layers.size();
+		textureFirstLayer_ = tex.layers.front().bytes.size();
+		textureCrop_ = tex.cropped ? tex.crop : cv::Rect();
+		auto started = session_->start(params, std::move(textureBytes), now());
 		if (!started) {
 			FW_LOG(Proto, error, "cannot start the session: {}", proto::toString(started.error()));
 			exitCode_ = kSenderExitFailed;
@@ -597,7 +633,11 @@ void SenderDaemon::writeStats()
 	j["max_kbps"] = config_.maxKbps;
 	j["max_window_bytes"] = s.maxWindowBytes;
 	j["texture"] = { { "bytes", textureBytes_ }, { "width", textureSize_.width }, { "height", textureSize_.height },
-			 { "quality", textureQuality_ }, { "format", common::toString(textureCodec_) } };
+			 { "quality", textureQuality_ }, { "format", common::toString(textureCodec_) },
+			 { "layers", textureLayers_ }, { "first_layer_bytes", textureFirstLayer_ },
+			 { "crop", textureCrop_.empty() ? nlohmann::json(nullptr)
+							: nlohmann::json{ textureCrop_.x, textureCrop_.y, textureCrop_.width,
+									  textureCrop_.height } } };
 	j["malformed"] = s.malformed;
 	j["refused"] = s.refused;
 	/* docs/protocol.md, "Threats and what stops them": the handshake and the 3x budget at work. */

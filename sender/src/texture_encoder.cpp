@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "facewire/common/image_metrics.h"
+#include "facewire/protocol/crc32c.h"
 
 namespace facewire::sender {
 
@@ -50,6 +51,11 @@ std::size_t textureBudget(double maxKbps, double seconds)
 	if (maxKbps <= 0)
 		return 0;
 	return static_cast<std::size_t>(maxKbps * 1000.0 / 8.0 * seconds * 0.5);
+}
+
+std::size_t progressiveTextureBudget(double maxKbps)
+{
+	return std::max(textureBudget(maxKbps), std::min(textureBudget(maxKbps, 16.0), kProgressiveTextureBytes));
 }
 
 EncodedTexture encodeTexture(const cv::Mat &bgr, int quality, std::size_t budgetBytes)
@@ -333,6 +339,96 @@ TextureImage encodeTexture(const cv::Mat &bgr, const TextureEncoderConfig &confi
 			return std::move(*t);
 	}
 	return {};
+}
+
+std::vector<uint8_t> LayeredTexture::bytes() const
+{
+	std::vector<uint8_t> out;
+	for (const auto &l : layers)
+		out.insert(out.end(), l.bytes.begin(), l.bytes.end());
+	return out;
+}
+
+void LayeredTexture::describe(protocol::SessionParams &params) const
+{
+	params.cropX = params.cropY = params.cropWidth = params.cropHeight = 0;
+	if (cropped) {
+		params.cropX = static_cast<uint16_t>(crop.x);
+		params.cropY = static_cast<uint16_t>(crop.y);
+		params.cropWidth = static_cast<uint16_t>(crop.width);
+		params.cropHeight = static_cast<uint16_t>(crop.height);
+	}
+	params.textureLayers = static_cast<uint8_t>(std::max<std::size_t>(1, layers.size()));
+	params.coarseCodec = layers.size() > 1 && coarseCodec != codec ? static_cast<uint8_t>(wireCodec(coarseCodec)) : 0;
+	params.layerEnd = {};
+	params.layerCrc = {};
+	uint32_t end = 0;
+	for (std::size_t i = 0; i + 1 < layers.size() && i + 1 < protocol::kMaxTextureLayers; ++i) {
+		end += static_cast<uint32_t>(layers[i].bytes.size());
+		params.layerEnd[i] = end;
+		params.layerCrc[i] = protocol::crc32c(layers[i].bytes);
+	}
+}
+
+cv::Rect textureCrop(const cv::Rect2f &box, cv::Size frame, double margin)
+{
+	if (margin < 0 || box.width <= 0 || box.height <= 0)
+		return {};
+	const double mx = box.width * margin, my = box.height * margin;
+	const int x0 = std::max(0, static_cast<int>(std::floor(box.x - mx)));
+	const int y0 = std::max(0, static_cast<int>(std::floor(box.y - my)));
+	const int x1 = std::min(frame.width, static_cast<int>(std::ceil(box.x + box.width + mx)));
+	const int y1 = std::min(frame.height, static_cast<int>(std::ceil(box.y + box.height + my)));
+	if (x1 - x0 < 16 || y1 - y0 < 16)
+		return {};
+	return { x0, y0, x1 - x0, y1 - y0 };
+}
+
+LayeredTexture encodeLayeredTexture(const cv::Mat &bgr, const LayeredTextureConfig &config)
+{
+	LayeredTexture out;
+	const cv::Rect whole({}, bgr.size());
+	out.crop = config.crop ? (*config.crop & whole) : whole;
+	out.cropped = !out.crop.empty() && out.crop != whole;
+	if (out.crop.empty())
+		out.crop = whole;
+	const cv::Mat region = out.cropped ? bgr(out.crop).clone() : bgr;
+
+	TextureEncoderConfig fine = config.texture;
+	if (fine.scoreRegion) {
+		const cv::Rect r = (*fine.scoreRegion & out.crop) - out.crop.tl();
+		fine.scoreRegion = r.empty() ? std::nullopt : std::optional<cv::Rect>(r);
+	}
+	TextureEncoderConfig coarse = fine;
+	/* Two layers only where the finest keeps at least as much again as the coarse one took. */
+	const bool layered = config.coarseBytes > 0 && fine.budgetBytes >= 3 * config.coarseBytes;
+	if (layered)
+		fine.budgetBytes -= config.coarseBytes;
+	TextureImage last = encodeTexture(region, fine);
+	out.codec = last.codec;
+	/* A finest layer that came out small arrives soon enough on its own. */
+	if (layered && last.bytes.size() > config.coarseBytes) {
+		coarse.budgetBytes = config.coarseBytes;
+		coarse.format = last.codec == common::ImageCodec::Avif ? TextureFormat::Avif
+			      : last.codec == common::ImageCodec::WebP ? TextureFormat::Webp
+								       : TextureFormat::Jpeg;
+		TextureImage first = encodeTexture(region, coarse);
+		if (config.coarseWebpToo && last.codec == common::ImageCodec::Avif) {
+			coarse.format = TextureFormat::Webp;
+			TextureImage webp = encodeTexture(region, coarse);
+			if (webp.codec == common::ImageCodec::WebP && !webp.bytes.empty() &&
+			    webp.bytes.size() <= config.coarseBytes && (first.bytes.size() > config.coarseBytes || webp.psnr > first.psnr))
+				first = std::move(webp);
+		}
+		/* An encoder that failed over to another format, or no smaller: the finest alone is the texture. */
+		const bool usable = first.codec == last.codec || first.codec == common::ImageCodec::WebP;
+		if (usable && !first.bytes.empty() && first.bytes.size() < last.bytes.size()) {
+			out.coarseCodec = first.codec;
+			out.layers.push_back(std::move(first));
+		}
+	}
+	out.layers.push_back(std::move(last));
+	return out;
 }
 
 } /* namespace facewire::sender */

@@ -427,6 +427,43 @@ TEST(Daemons, ShapeModelKeyframesAllArrive)
 	EXPECT_EQ(static_cast<int>(r.out.frames.size()), tx["frames"].get<int>());
 }
 
+TEST(Daemons, FourKbitLinkShowsACoarseTextureFirst)
+{
+	REQUIRE_CLIP();
+	const int port = freePort();
+	const std::string addr = "udp://127.0.0.1:" + std::to_string(port);
+	const fs::path txStats = scratch() / "k4-tx.json";
+	/*
+	 * A progressive, cropped texture (docs/protocol.md 11.16): a coarse layer
+	 * first, then the finest. 2 KB in all (not the default 4), so that it is in
+	 * within the run: 4 kbit/s carry the rest at about a fragment a second.
+	 */
+	const PairRun r = runPair("k4", addr, addr, {},
+				  { "--frames", "300", "--max-kbps", "4", "--texture-bytes", "2000", "--stats-json",
+				    txStats.string() });
+	ASSERT_EQ(r.senderCode, 0);
+	ASSERT_EQ(r.receiverCode, 0);
+	const json tx = readJson(txStats);
+	EXPECT_LE(tx["max_window_bytes"].get<int>(), 500);
+	EXPECT_EQ(tx["texture"]["layers"].get<int>(), 2) << tx["texture"].dump();
+	EXPECT_LE(tx["texture"]["first_layer_bytes"].get<int>(), 500);
+	EXPECT_LE(tx["texture"]["bytes"].get<int>(), 2000);
+	ASSERT_TRUE(tx["texture"]["crop"].is_array()) << tx["texture"].dump();
+	EXPECT_EQ(r.rxStats["refused"]["textures_over_limits"].get<int>(), 0);
+	/*
+	 * Both layers shown, the first soon: the link's windows put it at about
+	 * 1 s (SessionLinkV2.TheCoarseLayerArrivesFirstOnAThinLink bounds it at
+	 * 1.5 s on a simulated clock); on a loaded machine it is reported here
+	 * and judged only loosely.
+	 */
+	EXPECT_EQ(r.rxStats["texture_layers"].get<int>(), 2);
+	ASSERT_FALSE(r.rxStats["texture_first_layer_ms"].is_null());
+	RecordProperty("first_layer_ms", std::to_string(r.rxStats["texture_first_layer_ms"].get<double>()));
+	EXPECT_LT(r.rxStats["texture_first_layer_ms"].get<double>(), 3000.0);
+	EXPECT_EQ(r.rxStats["frames"]["without_texture"].get<int>(), 0);
+	EXPECT_EQ(r.rxStats["frames"]["reconstructed"].get<int>(), r.rxStats["frames"]["rendered"].get<int>());
+}
+
 TEST(Daemons, SixteenKbitLinkTextureInSecondsKeyframesKeepFlowing)
 {
 	REQUIRE_CLIP();
@@ -442,7 +479,9 @@ TEST(Daemons, SixteenKbitLinkTextureInSecondsKeyframesKeepFlowing)
 	/* Never over 16 kbit/s (2000 bytes in any second, UDP/IP headers counted). */
 	EXPECT_LE(tx["max_window_bytes"].get<int>(), 2000);
 	EXPECT_EQ(tx["keyframes_dropped"].get<int>(), 0);
-	EXPECT_LE(tx["texture"]["bytes"].get<int>(), 3000);
+	/* One layer: kProgressiveTextureBytes is under three times the coarse layer's 3000 B budget. */
+	EXPECT_LE(tx["texture"]["bytes"].get<int>(), 4000);
+	EXPECT_EQ(tx["texture"]["layers"].get<int>(), 1);
 	/* Every frame out, every keyframe in, the texture within a few seconds. */
 	EXPECT_EQ(static_cast<int>(r.out.frames.size()), tx["frames"].get<int>());
 	EXPECT_EQ(r.rxStats["keyframes"]["lost"].get<int>(), 0);

@@ -203,3 +203,93 @@ TEST(TextureEncoder, AvifSearchedFastThenEncodedAtTheFinalSpeedStillFits)
 		EXPECT_GT(fast.psnr, slow.psnr - 1.0);
 	}
 }
+
+TEST(TextureEncoder, ProgressiveBudgetsFollowTheLink)
+{
+	EXPECT_EQ(progressiveTextureBudget(0), 0u);
+	/* 4 kbit/s: 16 s of half the link is exactly the cap; 8: capped; 32: the 3 s budget is more. */
+	EXPECT_EQ(progressiveTextureBudget(4), 4000u);
+	EXPECT_EQ(progressiveTextureBudget(2), 2000u);
+	EXPECT_EQ(progressiveTextureBudget(8), 4000u);
+	EXPECT_EQ(progressiveTextureBudget(32), textureBudget(32));
+}
+
+TEST(TextureEncoder, LayeredTextureIsACoarseFileThenTheFinestOverTheCrop)
+{
+	const cv::Mat img = busyFrame();
+	LayeredTextureConfig c;
+	c.texture.format = TextureFormat::Avif;
+	c.texture.avifSpeed = 10;
+	c.texture.budgetBytes = 4000;
+	c.texture.scoreRegion = cv::Rect(160, 160, 200, 220);
+	c.coarseBytes = 500;
+	c.crop = cv::Rect(100, 60, 320, 420);
+	const LayeredTexture t = encodeLayeredTexture(img, c);
+	ASSERT_EQ(t.layers.size(), 2u);
+	EXPECT_TRUE(t.cropped);
+	EXPECT_EQ(t.crop, *c.crop);
+	EXPECT_EQ(t.codec, facewire::common::ImageCodec::Avif);
+	EXPECT_LE(t.layers[0].bytes.size(), 500u);
+	EXPECT_LE(t.bytes().size(), 4000u);
+	EXPECT_GT(t.layers[1].bytes.size(), t.layers[0].bytes.size());
+	/* Each layer is a whole file of its codec, of the crop's shape. */
+	for (std::size_t i = 0; i < 2; ++i) {
+		auto d = facewire::common::decodeImage(t.layers[i].bytes, {});
+		ASSERT_TRUE(d.ok()) << i;
+		EXPECT_EQ(d->header.codec, i == 0 ? t.coarseCodec : t.codec);
+		EXPECT_NEAR(double(d->bgr.cols) / d->bgr.rows, 320.0 / 420.0, 0.02) << i;
+		EXPECT_LE(d->bgr.cols, 320) << i;
+	}
+
+	/* What a SESSION says of it: a valid v2 layout whose marks are the first layer's. */
+	facewire::protocol::SessionParams p;
+	p.width = 512;
+	p.height = 512;
+	p.frameRateNum = 30;
+	p.textureCodec = wireCodec(t.codec);
+	t.describe(p);
+	EXPECT_EQ(p.cropX, 100);
+	EXPECT_EQ(p.cropY, 60);
+	EXPECT_EQ(p.cropWidth, 320);
+	EXPECT_EQ(p.cropHeight, 420);
+	EXPECT_EQ(p.textureLayers, 2);
+	EXPECT_EQ(p.layerEnd[0], t.layers[0].bytes.size());
+	EXPECT_EQ(p.layerCodec(0), wireCodec(t.coarseCodec));
+	EXPECT_EQ(p.layerCodec(1), wireCodec(t.codec));
+}
+
+TEST(TextureEncoder, OneLayerWhereTheWholeArrivesSoonEnough)
+{
+	const cv::Mat img = busyFrame();
+	LayeredTextureConfig c;
+	c.texture.format = TextureFormat::Webp;
+	c.texture.budgetBytes = 4000;
+	/* Under three times the coarse budget: the whole texture alone. */
+	c.coarseBytes = 1500;
+	LayeredTexture t = encodeLayeredTexture(img, c);
+	EXPECT_EQ(t.layers.size(), 1u);
+	EXPECT_FALSE(t.cropped);
+	EXPECT_EQ(t.crop, cv::Rect(0, 0, 512, 512));
+	/* No budget: no layers. */
+	c.texture.budgetBytes = 0;
+	c.coarseBytes = 500;
+	t = encodeLayeredTexture(img, c);
+	EXPECT_EQ(t.layers.size(), 1u);
+	facewire::protocol::SessionParams p;
+	t.describe(p);
+	EXPECT_EQ(p.textureLayers, 1);
+	EXPECT_EQ(p.coarseCodec, 0);
+	EXPECT_FALSE(p.cropped());
+}
+
+TEST(TextureEncoder, CropIsTheFaceBoxGrownWithinTheFrame)
+{
+	const cv::Size frame(512, 512);
+	EXPECT_EQ(textureCrop(cv::Rect2f(200, 200, 100, 120), frame, 0.5), cv::Rect(150, 140, 200, 240));
+	/* Clipped at the frame's edges. */
+	EXPECT_EQ(textureCrop(cv::Rect2f(10, 400, 100, 100), frame, 0.5), cv::Rect(0, 350, 160, 162));
+	/* Off: a negative margin, an empty box, or what is left too small. */
+	EXPECT_TRUE(textureCrop(cv::Rect2f(200, 200, 100, 120), frame, -1).empty());
+	EXPECT_TRUE(textureCrop(cv::Rect2f(200, 200, 0, 120), frame, 0.5).empty());
+	EXPECT_TRUE(textureCrop(cv::Rect2f(-500, -500, 10, 10), frame, 0.5).empty());
+}

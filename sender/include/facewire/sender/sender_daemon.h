@@ -58,6 +58,22 @@ struct SenderDaemonConfig {
 	 * there is none (no search to wait for, and what every receiver decodes).
 	 */
 	TextureFormat textureFormat = TextureFormat::Auto;
+	/*
+	 * v2 with a budget: a coarse layer first (what the link carries in
+	 * about 1.5 s), the finest after it (docs/protocol.md 11.16), so that a
+	 * thin link shows a face in a second or two instead of after the whole
+	 * texture; with it the default budget grows from 3 s to 16 s of half the
+	 * link.
+	 */
+	bool progressiveTexture = true;
+	/*
+	 * v2: the texture covers the face's landmark box grown by this much of
+	 * its size on each side (the head and its surroundings), the rest of the
+	 * frame filled from its border. < 0: auto, 0.5 with a budget and the
+	 * whole frame without one. --no-texture-crop: always the whole frame.
+	 */
+	double textureCrop = -1;
+	bool textureCropOff = false;
 	/* Pre-shared key for the encrypted mode: a file, or an environment variable's name. */
 	std::string keyFile;
 	std::string keyEnv;

@@ -11,6 +11,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "facewire/common/image_codec.h"
+#include "facewire/protocol/messages.h"
 #include "facewire/protocol/wire_format.h"
 
 namespace facewire::sender {
@@ -27,6 +28,16 @@ struct EncodedTexture {
  * SESSION repeats; 0 (no budget) when the link is unlimited.
  */
 std::size_t textureBudget(double maxKbps, double seconds = 3.0);
+
+/*
+ * With a progressive texture (docs/protocol.md 11.16) the whole texture may
+ * take longer, because a coarse layer of textureBudget(maxKbps) shows first:
+ * up to 16 s of half the link, but no more than kProgressiveTextureBytes
+ * (AVIF at 4 KB is within 0.03 dB of the q85 JPEG's reconstruction,
+ * docs/texture-coding.md) unless textureBudget alone allows more.
+ */
+inline constexpr std::size_t kProgressiveTextureBytes = 4000;
+std::size_t progressiveTextureBudget(double maxKbps);
 
 /*
  * The frame at `quality` when that fits budgetBytes (0 = no budget). Else
@@ -102,5 +113,53 @@ struct TextureImage {
  * to the next format: AVIF, WebP, JPEG.
  */
 TextureImage encodeTexture(const cv::Mat &bgr, const TextureEncoderConfig &config);
+
+/* ---- Progressive and cropped (docs/protocol.md 11.16): SESSION v2's texture layers ---- */
+
+struct LayeredTextureConfig {
+	/* Format, quality and the score region (in frame coordinates); budgetBytes is all layers together. */
+	TextureEncoderConfig texture;
+	/*
+	 * Layer 0's budget: a coarse picture a thin link delivers in a second or
+	 * two, shown until the whole texture is in. One layer when 0, when the
+	 * whole budget is under three times it (the whole arrives soon enough),
+	 * or when the finest comes out no larger than it.
+	 */
+	std::size_t coarseBytes = 0;
+	/* The part of the frame the texture covers; unset (or empty) = the whole frame. */
+	std::optional<cv::Rect> crop;
+	/*
+	 * The coarse layer is also tried as WebP when the finest is AVIF, and
+	 * the better of the two by PSNR over the score region is kept: at a few
+	 * hundred bytes AVIF's 286-byte container is most of the file.
+	 */
+	bool coarseWebpToo = true;
+};
+
+struct LayeredTexture {
+	common::ImageCodec codec = common::ImageCodec::Jpeg;
+	/* The layers before the last (SESSION's coarseCodec): `codec` or WebP. */
+	common::ImageCodec coarseCodec = common::ImageCodec::Jpeg;
+	/* Coarse first; the last is the finest, a whole file of `codec`; the others of `coarseCodec`. */
+	std::vector<TextureImage> layers;
+	/* The frame rectangle the layers cover (the whole frame when not cropped). */
+	cv::Rect crop;
+	bool cropped = false;
+
+	/* All layers, one after the other: the texture's bytes on the wire. */
+	std::vector<uint8_t> bytes() const;
+	/* SESSION v2's crop, layer count, layer ends and CRCs for these bytes. */
+	void describe(protocol::SessionParams &params) const;
+};
+
+/*
+ * The texture as up to two layers over `crop`: the finest within
+ * budgetBytes - coarseBytes, then layer 0 within coarseBytes in the format
+ * the finest came out in (or WebP, if that looks better).
+ */
+LayeredTexture encodeLayeredTexture(const cv::Mat &bgr, const LayeredTextureConfig &config);
+
+/* The face's landmark box grown by `margin` of its size on each side, within the frame; empty for margin < 0. */
+cv::Rect textureCrop(const cv::Rect2f &landmarkBox, cv::Size frame, double margin);
 
 } /* namespace facewire::sender */
