@@ -531,28 +531,30 @@ void ReceiverSession::onFragment(const TextureFragment &f, SessionTime now, std:
 	auto r = texture_.add(f);
 	if (!r) {
 		stats_.textureErrors++;
-		/* A bad CRC dropped every fragment of the texture, or of a layer: those are missing again. */
+		/* A bad CRC dropped fragments of the texture, or of a layer: those are missing again. */
 		if (r.error() == DecodeError::BadChecksum)
 			for (std::size_t i = 0; i < textureRepair_.have.size(); ++i)
 				textureRepair_.have[i] = texture_.has(static_cast<uint16_t>(i));
-		return;
+	} else {
+		textureRepair_.have[f.index] = true;
+		textureRepair_.any = true;
+		textureRepair_.highest = std::max<uint32_t>(textureRepair_.highest, f.index);
+		textureRepair_.last = now;
 	}
-	textureRepair_.have[f.index] = true;
-	textureRepair_.any = true;
-	textureRepair_.highest = std::max<uint32_t>(textureRepair_.highest, f.index);
-	textureRepair_.last = now;
-	if (*r != ReassemblyStatus::Complete && *r != ReassemblyStatus::LayerComplete)
-		return;
+	/*
+	 * A layer newer than any delivered, whatever the verdict: the fragment
+	 * that completed it may also have failed another layer's CRC.
+	 */
 	const int layer = texture_.newestLayer();
-	const bool last = *r == ReassemblyStatus::Complete;
+	const bool last = texture_.complete();
 	if (last)
 		stats_.textureTime = now - started_;
-	/* A layer no newer than one delivered (the last came in before an earlier one) is not shown again. */
 	if (layer <= deliveredLayer_)
 		return;
-	deliveredLayer_ = layer;
-	if (!stats_.firstLayerTime)
+	/* The session's first layer: this session's figure, as textureTime is. */
+	if (deliveredLayer_ < 0)
 		stats_.firstLayerTime = now - started_;
+	deliveredLayer_ = layer;
 	stats_.textureLayers++;
 	auto bytes = texture_.layerBytes(static_cast<uint8_t>(layer));
 	events.push_back(TextureComplete{ { bytes.begin(), bytes.end() }, now - started_, static_cast<uint8_t>(layer), last });

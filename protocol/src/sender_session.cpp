@@ -73,7 +73,10 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 			if (params.textureLayers > 1 && params.layerEnd[0] > 0) {
 				const uint32_t coarse = params.layerEnd[0];
 				const uint32_t pieces = (coarse + fragmentSize - 1) / fragmentSize;
-				fragmentSize = static_cast<uint16_t>((coarse + pieces - 1) / pieces);
+				const uint32_t even = (coarse + pieces - 1) / pieces;
+				/* Never below the floor: a tiny coarse layer must not cut the whole texture small. */
+				if (even >= kMinAutoFragment)
+					fragmentSize = static_cast<uint16_t>(even);
 			}
 		}
 	}

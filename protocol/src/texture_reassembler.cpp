@@ -44,6 +44,7 @@ Result<ReassemblyStatus, DecodeError> TextureReassembler::begin(const SessionPar
 	started_ = true;
 	newestLayer_ = -1;
 	layerChecked_ = {};
+	layerHeld_ = {};
 	return ReassemblyStatus::Incomplete;
 }
 
@@ -63,54 +64,85 @@ Result<ReassemblyStatus, DecodeError> TextureReassembler::add(const TextureFragm
 	}
 
 	std::copy(fragment.data.begin(), fragment.data.end(), bytes_.begin() + offset);
-	have_[fragment.index] = true;
-	received_++;
-	if (received_ < session_.fragmentCount) {
-		bool newLayer = false;
-		if (!checkLayers(fragment.index, newLayer))
-			return unexpected(DecodeError::BadChecksum);
-		return newLayer ? ReassemblyStatus::LayerComplete : ReassemblyStatus::Incomplete;
+	hold(fragment.index);
+
+	/* The layers before the last that this fragment completes: each checked by its own CRC. */
+	bool fresh = false, failed = false;
+	std::array<bool, kMaxTextureLayers> bad{};
+	for (uint8_t layer = 0; layer + 1 < session_.textureLayers; ++layer) {
+		if (layerChecked_[layer] || fragment.index < firstFragment(layer) || fragment.index > lastFragment(layer) ||
+		    layerHeld_[layer] != lastFragment(layer) - firstFragment(layer) + 1)
+			continue;
+		if (crc32c(layerBytes(layer)) != session_.layerCrc[layer]) {
+			bad[layer] = failed = true;
+			continue;
+		}
+		layerChecked_[layer] = true;
+		if (layer > newestLayer_) {
+			newestLayer_ = layer;
+			fresh = true;
+		}
 	}
+	if (failed) {
+		/* One of them is not the sender's: every fragment of a failed layer is asked for again. */
+		for (uint8_t layer = 0; layer + 1 < session_.textureLayers; ++layer)
+			if (bad[layer])
+				for (uint32_t i = firstFragment(layer); i <= lastFragment(layer); ++i)
+					drop(i);
+		return unexpected(DecodeError::BadChecksum);
+	}
+	if (received_ < session_.fragmentCount)
+		return fresh ? ReassemblyStatus::LayerComplete : ReassemblyStatus::Incomplete;
 
 	if (crc32c(bytes_) != session_.textureCrc) {
-		have_.assign(session_.fragmentCount, false);
-		received_ = 0;
+		/* Fragments wholly inside layers their CRCs proved stay; the rest come again. */
+		for (uint32_t i = 0; i < session_.fragmentCount; ++i)
+			if (!insideCheckedLayers(i))
+				drop(i);
 		return unexpected(DecodeError::BadChecksum);
 	}
 	complete_ = true;
 	return ReassemblyStatus::Complete;
 }
 
-bool TextureReassembler::checkLayers(uint16_t index, bool &newLayer)
+uint32_t TextureReassembler::firstFragment(uint8_t layer) const
 {
-	const uint32_t fs = session_.fragmentSize;
-	for (uint8_t layer = 0; layer + 1 < session_.textureLayers; ++layer) {
-		const uint32_t begin = session_.layerBegin(layer), end = session_.layerEndAt(layer);
-		const uint32_t first = begin / fs, last = (end - 1) / fs;
-		if (layerChecked_[layer] || index < first || index > last)
-			continue;
-		bool all = true;
-		for (uint32_t i = first; i <= last && all; ++i)
-			all = have_[i];
-		if (!all)
-			continue;
-		if (crc32c(std::span<const uint8_t>(bytes_).subspan(begin, end - begin)) != session_.layerCrc[layer]) {
-			/* One of them is not the sender's: all of the layer's are asked for again. */
-			for (uint32_t i = first; i <= last; ++i) {
-				if (have_[i]) {
-					have_[i] = false;
-					received_--;
-				}
-			}
+	return session_.layerBegin(layer) / session_.fragmentSize;
+}
+
+uint32_t TextureReassembler::lastFragment(uint8_t layer) const
+{
+	return (session_.layerEndAt(layer) - 1) / session_.fragmentSize;
+}
+
+void TextureReassembler::hold(uint32_t index)
+{
+	have_[index] = true;
+	received_++;
+	for (uint8_t layer = 0; layer + 1 < session_.textureLayers; ++layer)
+		if (index >= firstFragment(layer) && index <= lastFragment(layer))
+			layerHeld_[layer]++;
+}
+
+void TextureReassembler::drop(uint32_t index)
+{
+	if (!have_[index])
+		return;
+	have_[index] = false;
+	received_--;
+	for (uint8_t layer = 0; layer + 1 < session_.textureLayers; ++layer)
+		if (index >= firstFragment(layer) && index <= lastFragment(layer))
+			layerHeld_[layer]--;
+}
+
+bool TextureReassembler::insideCheckedLayers(uint32_t index) const
+{
+	for (uint8_t layer = 0; layer + 1 < session_.textureLayers; ++layer)
+		if (index >= firstFragment(layer) && index <= lastFragment(layer) && !layerChecked_[layer])
 			return false;
-		}
-		layerChecked_[layer] = true;
-		if (layer > newestLayer_) {
-			newestLayer_ = layer;
-			newLayer = true;
-		}
-	}
-	return true;
+	/* The last layer is never checked on its own: a fragment reaching into it is not proved. */
+	return session_.textureLayers > 1 && index <= lastFragment(static_cast<uint8_t>(session_.textureLayers - 2)) &&
+	       (index + 1) * std::size_t{ session_.fragmentSize } <= session_.layerEnd[session_.textureLayers - 2];
 }
 
 std::span<const uint8_t> TextureReassembler::layerBytes(uint8_t layer) const

@@ -412,6 +412,7 @@ void ReceiverCore::maybeCreateReconstructor(CoreClock::time_point now)
 		frame_ = base.clone();
 	recon_ = std::move(*r);
 	reconLayer_ = textureLayer_;
+	++texturesMapped_;
 	(void)now;
 }
 
@@ -509,6 +510,8 @@ nlohmann::json ReceiverCore::statsJson() const
 		? nlohmann::json(static_cast<double>(s.firstLayerTime->count()) / 1000.0)
 		: nlohmann::json(nullptr);
 	j["texture_layers"] = s.textureLayers;
+	/* Textures (layers) the reconstruction was set up with: those that passed the header checks and decoded. */
+	j["textures_mapped"] = texturesMapped_;
 	j["nacks_sent"] = s.nacksSent;
 	j["requests_sent"] = s.requestsSent;
 	j["models_received"] = s.modelsReceived;

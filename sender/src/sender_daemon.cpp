@@ -427,7 +427,10 @@ void SenderDaemon::onFrameTick()
 		/* The first face frame is the base texture (and the first keyframe). */
 		/* On a thin link the texture must arrive in seconds, not minutes: it gets a budget. */
 		const bool v2 = sessionConfig_.wireVersion == proto::kVersion2;
-		const bool progressive = v2 && config_.progressiveTexture;
+		/* Only where two layers come of it (encodeLayeredTexture's rule); else the one-layer budget, sooner in. */
+		const bool progressive = v2 && config_.progressiveTexture &&
+					 (config_.textureBytes > 0 ||
+					  progressiveTextureBudget(config_.maxKbps) >= 3 * textureBudget(config_.maxKbps, 2.0));
 		/*
 		 * Progressive: the coarse layer takes what 2 s of half the link
 		 * carry (500 B at 4 kbit/s: with the SESSION and the base keyframe,

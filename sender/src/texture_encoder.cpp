@@ -421,7 +421,9 @@ LayeredTexture encodeLayeredTexture(const cv::Mat &bgr, const LayeredTextureConf
 				first = std::move(webp);
 		}
 		/* An encoder that failed over to another format, or no smaller: the finest alone is the texture. */
-		const bool usable = first.codec == last.codec || first.codec == common::ImageCodec::WebP;
+		/* Over its budget (nothing fitted, the last resort came out larger), it would not come first in time. */
+		const bool usable = (first.codec == last.codec || first.codec == common::ImageCodec::WebP) &&
+				    first.bytes.size() <= config.coarseBytes;
 		if (usable && !first.bytes.empty() && first.bytes.size() < last.bytes.size()) {
 			out.coarseCodec = first.codec;
 			out.layers.push_back(std::move(first));

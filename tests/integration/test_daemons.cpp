@@ -479,8 +479,8 @@ TEST(Daemons, SixteenKbitLinkTextureInSecondsKeyframesKeepFlowing)
 	/* Never over 16 kbit/s (2000 bytes in any second, UDP/IP headers counted). */
 	EXPECT_LE(tx["max_window_bytes"].get<int>(), 2000);
 	EXPECT_EQ(tx["keyframes_dropped"].get<int>(), 0);
-	/* One layer: kProgressiveTextureBytes is under three times the coarse layer's 3000 B budget. */
-	EXPECT_LE(tx["texture"]["bytes"].get<int>(), 4000);
+	/* One layer, as before layers: 4000 B in all would be under three times a coarse layer's 2000 B. */
+	EXPECT_LE(tx["texture"]["bytes"].get<int>(), 3000);
 	EXPECT_EQ(tx["texture"]["layers"].get<int>(), 1);
 	/* Every frame out, every keyframe in, the texture within a few seconds. */
 	EXPECT_EQ(static_cast<int>(r.out.frames.size()), tx["frames"].get<int>());

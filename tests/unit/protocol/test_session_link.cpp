@@ -1523,7 +1523,7 @@ TEST(SessionLinkV2, TheCoarseLayerArrivesFirstOnAThinLink)
 	EXPECT_EQ(link.layers[0].layer, 0);
 	EXPECT_FALSE(link.layers[0].last);
 	EXPECT_EQ(link.layers[0].bytes, 500u);
-	/* SESSION, the base keyframe, a challenge reply and 3 fragments (200, 200, 100): two windows, the second at 1 s. */
+	/* SESSION, the base keyframe and 3 fragments of 167 (the challenge reply after them): two windows, the second at 1 s. */
 	EXPECT_LT(link.layers[0].elapsed, 1500ms);
 	EXPECT_EQ(link.layers[1].layer, 1);
 	EXPECT_TRUE(link.layers[1].last);

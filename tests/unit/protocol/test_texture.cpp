@@ -273,3 +273,54 @@ TEST(Texture, LayerMarksOutsideTheTextureAreRefused)
 	s.textureLayers = 0;
 	EXPECT_EQ(r.begin(s).error(), DecodeError::BadValue);
 }
+
+TEST(Texture, AFragmentThatProvesOneLayerAndFailsTheNextStillProvesTheFirst)
+{
+	/* Found in review: layers [0, 250), [250, 600), [600, 1000); fragment 2 holds bytes 200..299 of both. */
+	const auto bytes = randomBytes(1000, 8);
+	const SessionParams s = layeredSession(bytes, 100, { 250, 300 });
+	TextureReassembler r;
+	ASSERT_TRUE(r.begin(s).ok());
+	for (uint16_t i : { 0, 1 })
+		EXPECT_EQ(*r.add(fragmentOf(bytes, 100, i)), ReassemblyStatus::Incomplete);
+	/* Altered in layer 1's part only (byte 270): layer 0 is right, layer 1 wrong. */
+	TextureFragment forged = fragmentOf(bytes, 100, 2);
+	forged.data[70] ^= 0x01;
+	auto v = r.add(forged);
+	ASSERT_FALSE(v.ok());
+	EXPECT_EQ(v.error(), DecodeError::BadChecksum);
+	EXPECT_EQ(r.newestLayer(), 0);
+	EXPECT_TRUE(std::equal(r.layerBytes(0).begin(), r.layerBytes(0).end(), bytes.begin()));
+	/* Fragment 2 is asked for again; the real one proves layer 1. */
+	EXPECT_FALSE(r.has(2));
+	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 2)), ReassemblyStatus::LayerComplete);
+	EXPECT_EQ(r.newestLayer(), 1);
+}
+
+TEST(Texture, AWholeTextureMismatchKeepsTheFragmentsOfProvedLayers)
+{
+	/* Layer 0 is fragments 0..2 exactly; fragment 7 of the last layer is forged. */
+	const auto bytes = randomBytes(1000, 9);
+	const SessionParams s = layeredSession(bytes, 100, { 300 });
+	TextureReassembler r;
+	ASSERT_TRUE(r.begin(s).ok());
+	for (uint16_t i = 0; i < 10; ++i) {
+		TextureFragment f = fragmentOf(bytes, 100, i);
+		if (i == 7)
+			f.data[0] ^= 0x80;
+		auto v = r.add(f);
+		if (i < 9)
+			EXPECT_TRUE(v.ok()) << i;
+		else
+			EXPECT_EQ(v.error(), DecodeError::BadChecksum);
+	}
+	EXPECT_EQ(r.newestLayer(), 0);
+	for (uint16_t i = 0; i < 3; ++i)
+		EXPECT_TRUE(r.has(i)) << i;
+	for (uint16_t i = 3; i < 10; ++i)
+		EXPECT_FALSE(r.has(i)) << i;
+	for (uint16_t i = 3; i < 10; ++i)
+		(void)r.add(fragmentOf(bytes, 100, i));
+	EXPECT_TRUE(r.complete());
+	EXPECT_TRUE(std::equal(r.bytes().begin(), r.bytes().end(), bytes.begin()));
+}

@@ -450,10 +450,13 @@ TEST(ReceiverCore, ACoarseLayerRendersFirstThenTheFinestOverTheCrop)
 	EXPECT_TRUE(stats["texture_ms"].is_null());
 	const int early = stats["frames"]["reconstructed"].get<int>();
 	EXPECT_GT(early, 0);
+	EXPECT_EQ(stats["textures_mapped"].get<int>(), 1);
 	run(1s, 2s, true);
 	stats = core.statsJson();
 	EXPECT_EQ(core.texturesRefused(), 0u);
 	EXPECT_EQ(stats["texture_layers"].get<int>(), 2);
+	/* The finest replaced the coarse one. */
+	EXPECT_EQ(stats["textures_mapped"].get<int>(), 2);
 	EXPECT_FALSE(stats["texture_ms"].is_null());
 	EXPECT_GT(stats["frames"]["reconstructed"].get<int>(), early);
 	ASSERT_FALSE(log.opens.empty());
@@ -497,5 +500,6 @@ TEST(ReceiverCore, ALayerOfAnotherFormatThanItsSessionSaysIsRefused)
 	}
 	EXPECT_GE(core.texturesRefused(), 1u);
 	EXPECT_EQ(core.statsJson()["texture_layers"].get<int>(), 2);
+	EXPECT_EQ(core.statsJson()["textures_mapped"].get<int>(), 1);
 	EXPECT_GT(core.statsJson()["frames"]["reconstructed"].get<int>(), 0);
 }

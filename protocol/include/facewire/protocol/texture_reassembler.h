@@ -36,8 +36,10 @@ public:
 	 * NoSession before begin(); Inconsistent when index, count or length do
 	 * not match the SESSION, or the bytes differ from an earlier copy of the
 	 * same fragment; BadChecksum when the last fragment completes a texture
-	 * whose CRC is wrong (all fragments are then dropped, to be sent again),
-	 * or a layer whose CRC is wrong (its fragments are dropped).
+	 * whose CRC is wrong (all fragments are then dropped, to be sent again,
+	 * but those wholly inside layers already proved by their CRCs), or a
+	 * layer whose CRC is wrong (its fragments are dropped; another layer the
+	 * same fragment completed may still be proved: see newestLayer()).
 	 */
 	Result<ReassemblyStatus, DecodeError> add(const TextureFragment &fragment);
 
@@ -55,8 +57,13 @@ public:
 
 private:
 	std::size_t expectedLength(uint16_t index) const;
-	/* Checks the layers before the last that fragment `index` touches; false on a CRC mismatch. */
-	bool checkLayers(uint16_t index, bool &newLayer);
+	/* The fragments that hold a byte of `layer`. */
+	uint32_t firstFragment(uint8_t layer) const;
+	uint32_t lastFragment(uint8_t layer) const;
+	void hold(uint32_t index);
+	void drop(uint32_t index);
+	/* Every byte of fragment `index` lies in layers before the last whose CRCs matched. */
+	bool insideCheckedLayers(uint32_t index) const;
 
 	uint32_t maxTextureSize_;
 	bool started_ = false;
@@ -67,6 +74,8 @@ private:
 	uint16_t received_ = 0;
 	int newestLayer_ = -1;
 	std::array<bool, kMaxTextureLayers> layerChecked_{};
+	/* Fragments held that hold a byte of each layer: a layer is whole when all of its are. */
+	std::array<uint32_t, kMaxTextureLayers> layerHeld_{};
 };
 
 } /* namespace facewire::protocol */

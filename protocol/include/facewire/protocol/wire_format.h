@@ -53,7 +53,7 @@ inline constexpr uint8_t kFlagsKnownV2 = kFlagCrc | kFlagLong;
 /*
  * SESSION body; v2 appends maxDelay (2), residualBound (2), modelId (1),
  * modelSize (2), modelFragments (2), modelCrc (4), the texture's crop (4 x
- * 2), its layer count (1), a reserved byte, then an end and a CRC (4 + 4) for
+ * 2), its layer count (1), the coarse layers' codec (1), then an end and a CRC (4 + 4) for
  * each layer but the last: 63 bytes for one layer, 87 for four.
  */
 inline constexpr std::size_t kSessionBodySize = 40;

@@ -125,6 +125,7 @@ private:
 	/* The layer texture_ holds, and the one the reconstructor maps (-1: none). */
 	int textureLayer_ = -1;
 	int reconLayer_ = -1;
+	uint64_t texturesMapped_ = 0;
 	std::unique_ptr<Reconstructor> recon_;
 	std::optional<common::FeatureVector> baseFv_;
 	cv::Mat frame_;
