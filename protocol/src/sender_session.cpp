@@ -74,8 +74,12 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 				const uint32_t coarse = params.layerEnd[0];
 				const uint32_t pieces = (coarse + fragmentSize - 1) / fragmentSize;
 				const uint32_t even = (coarse + pieces - 1) / pieces;
-				/* Never below the floor: a tiny coarse layer must not cut the whole texture small. */
-				if (even >= kMinAutoFragment)
+				/*
+				 * Two pieces or more: each at least half the size it had.
+				 * One: only if not below the floor, or a tiny coarse layer
+				 * would cut the whole texture small.
+				 */
+				if (pieces >= 2 || even >= kMinAutoFragment)
 					fragmentSize = static_cast<uint16_t>(even);
 			}
 		}
@@ -517,9 +521,11 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		sendModel(out, blocked, now);
 
 	const bool silent = config_.heartbeatInterval.count() > 0 && now - lastSent_ >= config_.heartbeatInterval;
+	/* The clock report is for latency figures: it waits for a coarse layer too. */
 	const bool clockDue = clockTime_ != 0 && config_.clockReportInterval.count() > 0 &&
 			      (now - lastClockReport_ >= clockInterval() ||
-			       (clockSlipped_ && now - lastClockReport_ >= slipInterval()));
+			       (clockSlipped_ && now - lastClockReport_ >= slipInterval())) &&
+			      !coarseLayerPending(now);
 	if ((silent || clockDue) && trySend(out, Message{ heartbeat() }, std::nullopt, Lane::Priority, now) == SendVerdict::Sent &&
 	    clockTime_ != 0) {
 		lastClockReport_ = now;
@@ -768,14 +774,6 @@ SessionTime SenderSession::nextWakeup() const
 {
 	if (!running_)
 		return kNever;
-	SessionTime t = nextSession_;
-	if (config_.heartbeatInterval.count() > 0)
-		t = std::min(t, lastSent_ + config_.heartbeatInterval);
-	if (clockTime_ != 0 && config_.clockReportInterval.count() > 0)
-		t = std::min(t, lastClockReport_ + (clockSlipped_ ? slipInterval() : clockInterval()));
-	/* Between passes only: during one (nextPass_ is then the past) the rate wakes it. */
-	if (!passIndex_)
-		t = std::min(t, nextPass_);
 	/* Blocked by the rate: when tokens have come back or the window moved on. */
 	SessionTime rateWake = refilled_ + std::chrono::milliseconds(5);
 	/* The oldest entry still in the window at the last poll (older ones are gone, whether popped yet or not). */
@@ -784,6 +782,22 @@ SessionTime SenderSession::nextWakeup() const
 			rateWake = std::min(rateWake, w.sent + kRateWindow);
 			break;
 		}
+	/*
+	 * A SESSION or HEARTBEAT already due that the last poll did not send
+	 * was held back by the rate: it waits for the rate's wake-up, not "now"
+	 * (found with the coarse layer: a clock report behind it spun the
+	 * sender for the second the window stayed full).
+	 */
+	const auto due = [&](SessionTime at) { return limited() && at <= lastPoll_ ? std::max(at, rateWake) : at; };
+	SessionTime t = due(nextSession_);
+	if (config_.heartbeatInterval.count() > 0)
+		t = std::min(t, due(lastSent_ + config_.heartbeatInterval));
+	/* A clock report held behind a coarse layer waits with the pass, on the rate's wake-ups. */
+	if (clockTime_ != 0 && config_.clockReportInterval.count() > 0 && !coarseLayerPending(lastPoll_))
+		t = std::min(t, due(lastClockReport_ + (clockSlipped_ ? slipInterval() : clockInterval())));
+	/* Between passes only: during one (nextPass_ is then the past) the rate wakes it. */
+	if (!passIndex_)
+		t = std::min(t, nextPass_);
 	/*
 	 * Keyframes held for company wake the sender when their time is up;
 	 * once it is (the last poll found them due), they wait only for the rate.

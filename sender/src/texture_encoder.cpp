@@ -224,6 +224,19 @@ std::optional<TextureImage> searchIn(const cv::Mat &bgr, const TextureEncoderCon
 		if (!best || fit->psnr > best->psnr)
 			best = std::move(fit);
 	}
+	/*
+	 * Nothing fits down to a quarter: two more rungs before the last resort
+	 * (a coarse texture layer of a few hundred bytes; speech_c's first frame
+	 * needed them at 500 bytes).
+	 */
+	for (double scale : { 0.1875, 0.125 }) {
+		if (best)
+			break;
+		cv::Mat img;
+		cv::resize(bgr, img, scaled(bgr.size(), scale), 0, 0, cv::INTER_AREA);
+		if ((best = s.bestFitting(img, floor, config.quality, config.budgetBytes)))
+			best->psnr = s.score(*best);
+	}
 	if (!best) {
 		cv::Mat img;
 		cv::resize(bgr, img, scaled(bgr.size(), kScales[std::size(kScales) - 1]), 0, 0, cv::INTER_AREA);

@@ -105,7 +105,10 @@ struct Link {
 
 	void step(SessionTime now)
 	{
-		for (auto &o : sender.poll(now)) {
+		auto sent = sender.poll(now);
+		if (sender.running() && sender.nextWakeup() <= now)
+			wakeupsNotAhead++;
+		for (auto &o : sent) {
 			sentLog.emplace_back(now, o.bytes.size());
 			if (auto d = decodeDatagram(o.bytes)) {
 				newestSent = d->header.sequence;
@@ -192,6 +195,7 @@ struct Link {
 		std::size_t bytes;
 	};
 	std::vector<Layer> layers;	/* TextureComplete events, in order */
+	int wakeupsNotAhead = 0;	/* polls after which the sender's nextWakeup() was not after now */
 	std::set<uint32_t> named;
 	std::vector<uint32_t> sessions;
 	std::vector<ClockReport> clocks;
@@ -1515,6 +1519,8 @@ TEST(SessionLinkV2, TheCoarseLayerArrivesFirstOnAThinLink)
 	Link link(sc, {}, {}, {}, 3);
 	ASSERT_TRUE(link.sender.start(p, tex, 0us).ok());
 	link.sender.setDestination(link.receiverId);
+	/* As the daemon: a capture clock, whose report waits behind the coarse layer too. */
+	link.sender.setCaptureClock(0, 1'700'000'000'000'000ull);
 	/* A keyframe a second: what 4 kbit/s carries beside a texture (the real stream needs the budget knob). */
 	link.periodMs = 1000;
 	link.run(0us, 40s);
@@ -1533,6 +1539,8 @@ TEST(SessionLinkV2, TheCoarseLayerArrivesFirstOnAThinLink)
 	EXPECT_EQ(link.receiver.params().cropWidth, 384);
 	/* Never over the link, and the keyframes held behind the coarse layer all came in. */
 	EXPECT_LE(link.sender.stats().maxWindowBytes, 500u);
+	/* Nothing held behind the coarse layer makes the sender spin. */
+	EXPECT_EQ(link.wakeupsNotAhead, 0);
 	EXPECT_EQ(link.sender.stats().keyframesDropped, 0u);
 	for (const auto &[frame, r] : link.pushed)
 		EXPECT_TRUE(link.records.count(frame)) << frame;

@@ -107,7 +107,8 @@ struct TextureImage {
  * whole frame down to a quarter, largest first), the best quality that fits
  * (binary search down to the format's floor); from the first size that fits
  * at the floor, that size and the next two smaller ones are compared by
- * PSNR over the score region and the best is kept. If nothing fits, a
+ * PSNR over the score region and the best is kept. If nothing fits down to
+ * a quarter, 3/16 and 1/8 of the size are tried; if nothing fits at all, a
  * quarter of the size at the lowest quality, whatever it weighs. Same
  * aspect ratio always. An encoder failure (none in this build) falls back
  * to the next format: AVIF, WebP, JPEG.
