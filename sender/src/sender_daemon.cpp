@@ -126,6 +126,7 @@ private:
 	int textureQuality_ = 0;
 	std::size_t textureLayers_ = 0;
 	std::size_t textureFirstLayer_ = 0;
+	common::ImageCodec textureFirstCodec_ = common::ImageCodec::Jpeg;
 	cv::Rect textureCrop_;
 	common::ImageCodec textureCodec_ = common::ImageCodec::Jpeg;
 };
@@ -468,10 +469,10 @@ void SenderDaemon::onFrameTick()
 		const TextureImage &finest = tex.layers.back();
 		if (finest.size != frame.bgr.size() || finest.quality != config_.stream.textureQuality || budget > 0)
 			FW_LOG(Proto, info, "base texture within {} bytes: {} {}x{} at quality {} over {}x{}+{}+{}, {} layer(s) "
-			       "({} B first) in {:.0f} ms",
+			       "({} B of {} first) in {:.0f} ms",
 			       budget, common::toString(tex.codec), finest.size.width, finest.size.height, finest.quality,
 			       tex.crop.width, tex.crop.height, tex.crop.x, tex.crop.y, tex.layers.size(),
-			       tex.layers.front().bytes.size(),
+			       tex.layers.front().bytes.size(), common::toString(tex.layers.front().codec),
 			       std::chrono::duration<double, std::milli>(Clock::now() - encodeStart).count());
 		proto::SessionParams params = sessionParams(config_.stream, frame.bgr.size(), source_->fps(), f);
 		/* A receiver refuses a texture that is not the format its SESSION names. */
@@ -484,6 +485,7 @@ void SenderDaemon::onFrameTick()
 		textureCodec_ = tex.codec;
 		textureLayers_ = tex.layers.size();
 		textureFirstLayer_ = tex.layers.front().bytes.size();
+		textureFirstCodec_ = tex.layers.front().codec;
 		textureCrop_ = tex.cropped ? tex.crop : cv::Rect();
 		auto started = session_->start(params, std::move(textureBytes), now());
 		if (!started) {
@@ -638,6 +640,7 @@ void SenderDaemon::writeStats()
 	j["texture"] = { { "bytes", textureBytes_ }, { "width", textureSize_.width }, { "height", textureSize_.height },
 			 { "quality", textureQuality_ }, { "format", common::toString(textureCodec_) },
 			 { "layers", textureLayers_ }, { "first_layer_bytes", textureFirstLayer_ },
+			 { "first_layer_format", common::toString(textureFirstCodec_) },
 			 { "crop", textureCrop_.empty() ? nlohmann::json(nullptr)
 							: nlohmann::json{ textureCrop_.x, textureCrop_.y, textureCrop_.width,
 									  textureCrop_.height } } };
