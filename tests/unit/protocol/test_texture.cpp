@@ -251,9 +251,11 @@ TEST(Texture, ALayerWithAForgedFragmentIsAskedForAgain)
 	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 0)), ReassemblyStatus::Incomplete);
 	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 1)), ReassemblyStatus::Incomplete);
 	EXPECT_EQ(*r.add(fragmentOf(bytes, 100, 2)), ReassemblyStatus::LayerComplete);
-	for (uint16_t i = 3; i < 10; ++i)
-		if (i != 5)
+	for (uint16_t i = 3; i < 10; ++i) {
+		if (i != 5) {
 			EXPECT_TRUE(r.add(fragmentOf(bytes, 100, i)).ok());
+		}
+	}
 	EXPECT_TRUE(r.complete());
 	EXPECT_TRUE(std::equal(r.bytes().begin(), r.bytes().end(), bytes.begin()));
 }
