@@ -45,6 +45,7 @@ Result<ReassemblyStatus, DecodeError> TextureReassembler::begin(const SessionPar
 	newestLayer_ = -1;
 	layerChecked_ = {};
 	layerHeld_ = {};
+	alternatives_.clear();
 	return ReassemblyStatus::Incomplete;
 }
 
@@ -58,8 +59,18 @@ Result<ReassemblyStatus, DecodeError> TextureReassembler::add(const TextureFragm
 
 	const std::size_t offset = static_cast<std::size_t>(fragment.index) * session_.fragmentSize;
 	if (have_[fragment.index]) {
-		if (!std::equal(fragment.data.begin(), fragment.data.end(), bytes_.begin() + offset))
+		if (!std::equal(fragment.data.begin(), fragment.data.end(), bytes_.begin() + offset)) {
+			/*
+			 * One of the two is not the sender's, and the first is not
+			 * always the real one: keep this copy aside (a few, one per
+			 * fragment) for when a CRC says the held one was wrong.
+			 */
+			const bool known = std::any_of(alternatives_.begin(), alternatives_.end(),
+						       [&](const Alternative &a) { return a.index == fragment.index; });
+			if (!known && alternatives_.size() < kMaxAlternatives)
+				alternatives_.push_back({ fragment.index, fragment.data });
 			return unexpected(DecodeError::Inconsistent);
+		}
 		return ReassemblyStatus::Duplicate;
 	}
 
@@ -73,7 +84,9 @@ Result<ReassemblyStatus, DecodeError> TextureReassembler::add(const TextureFragm
 		if (layerChecked_[layer] || fragment.index < firstFragment(layer) || fragment.index > lastFragment(layer) ||
 		    layerHeld_[layer] != lastFragment(layer) - firstFragment(layer) + 1)
 			continue;
-		if (crc32c(layerBytes(layer)) != session_.layerCrc[layer]) {
+		if (crc32c(layerBytes(layer)) != session_.layerCrc[layer] &&
+		    !tryAlternatives(firstFragment(layer), lastFragment(layer), session_.layerBegin(layer),
+				     session_.layerEndAt(layer), session_.layerCrc[layer])) {
 			bad[layer] = failed = true;
 			continue;
 		}
@@ -94,7 +107,8 @@ Result<ReassemblyStatus, DecodeError> TextureReassembler::add(const TextureFragm
 	if (received_ < session_.fragmentCount)
 		return fresh ? ReassemblyStatus::LayerComplete : ReassemblyStatus::Incomplete;
 
-	if (crc32c(bytes_) != session_.textureCrc) {
+	if (crc32c(bytes_) != session_.textureCrc &&
+	    !tryAlternatives(0, session_.fragmentCount - 1u, 0, session_.textureSize, session_.textureCrc)) {
 		/* Fragments wholly inside layers their CRCs proved stay; the rest come again. */
 		for (uint32_t i = 0; i < session_.fragmentCount; ++i)
 			if (!insideCheckedLayers(i))
@@ -124,8 +138,25 @@ void TextureReassembler::hold(uint32_t index)
 			layerHeld_[layer]++;
 }
 
+bool TextureReassembler::tryAlternatives(uint32_t first, uint32_t last, uint32_t begin, uint32_t end, uint32_t crc)
+{
+	for (auto it = alternatives_.begin(); it != alternatives_.end(); ++it) {
+		if (it->index < first || it->index > last || !have_[it->index])
+			continue;
+		const auto at = bytes_.begin() + static_cast<std::ptrdiff_t>(std::size_t{ it->index } * session_.fragmentSize);
+		std::swap_ranges(it->bytes.begin(), it->bytes.end(), at);
+		if (crc32c(std::span<const uint8_t>(bytes_).subspan(begin, end - begin)) == crc) {
+			alternatives_.erase(it);
+			return true;
+		}
+		std::swap_ranges(it->bytes.begin(), it->bytes.end(), at);
+	}
+	return false;
+}
+
 void TextureReassembler::drop(uint32_t index)
 {
+	std::erase_if(alternatives_, [&](const Alternative &a) { return a.index == index; });
 	if (!have_[index])
 		return;
 	have_[index] = false;

@@ -326,3 +326,32 @@ TEST(Texture, AWholeTextureMismatchKeepsTheFragmentsOfProvedLayers)
 	EXPECT_TRUE(r.complete());
 	EXPECT_TRUE(std::equal(r.bytes().begin(), r.bytes().end(), bytes.begin()));
 }
+
+TEST(Texture, AForgedFragmentThatCameFirstGivesWayToTheRealOne)
+{
+	/* Found in review: the first copy was kept and the real one refused, so one forgery cost a re-send of the rest. */
+	const auto bytes = randomBytes(1000, 10);
+	const SessionParams s = layeredSession(bytes, 100, { 300 });
+	for (uint16_t target : { uint16_t{ 1 }, uint16_t{ 6 } }) {
+		SCOPED_TRACE(target);
+		TextureReassembler r;
+		ASSERT_TRUE(r.begin(s).ok());
+		TextureFragment forged = fragmentOf(bytes, 100, target);
+		forged.data[3] ^= 0x10;
+		ASSERT_TRUE(r.add(forged).ok());
+		/* The real copy is refused as inconsistent, and kept aside. */
+		auto real = r.add(fragmentOf(bytes, 100, target));
+		ASSERT_FALSE(real.ok());
+		EXPECT_EQ(real.error(), DecodeError::Inconsistent);
+		for (uint16_t i = 0; i < 10; ++i) {
+			if (i == target)
+				continue;
+			auto v = r.add(fragmentOf(bytes, 100, i));
+			ASSERT_TRUE(v.ok()) << i << " " << toString(v.error());
+		}
+		/* The layer (fragment 1) or the whole texture (fragment 6) came out right, with nothing sent again. */
+		EXPECT_EQ(r.newestLayer(), 1);
+		EXPECT_TRUE(r.complete());
+		EXPECT_TRUE(std::equal(r.bytes().begin(), r.bytes().end(), bytes.begin()));
+	}
+}

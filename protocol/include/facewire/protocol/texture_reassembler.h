@@ -35,7 +35,8 @@ public:
 	/*
 	 * NoSession before begin(); Inconsistent when index, count or length do
 	 * not match the SESSION, or the bytes differ from an earlier copy of the
-	 * same fragment; BadChecksum when the last fragment completes a texture
+	 * same fragment (kept aside: when a CRC fails, such copies are tried in
+	 * place of the held ones before anything is dropped); BadChecksum when the last fragment completes a texture
 	 * whose CRC is wrong (all fragments are then dropped, to be sent again,
 	 * but those wholly inside layers already proved by their CRCs), or a
 	 * layer whose CRC is wrong (its fragments are dropped; another layer the
@@ -64,6 +65,15 @@ private:
 	void drop(uint32_t index);
 	/* Every byte of fragment `index` lies in layers before the last whose CRCs matched. */
 	bool insideCheckedLayers(uint32_t index) const;
+	/* Swaps in, one at a time, the differing copies of fragments first..last; true once bytes [begin, end) match crc. */
+	bool tryAlternatives(uint32_t first, uint32_t last, uint32_t begin, uint32_t end, uint32_t crc);
+
+	/* A copy of a held fragment that differed from it: the held one may be the forgery. */
+	struct Alternative {
+		uint16_t index;
+		std::vector<uint8_t> bytes;
+	};
+	static constexpr std::size_t kMaxAlternatives = 8;
 
 	uint32_t maxTextureSize_;
 	bool started_ = false;
@@ -76,6 +86,7 @@ private:
 	std::array<bool, kMaxTextureLayers> layerChecked_{};
 	/* Fragments held that hold a byte of each layer: a layer is whole when all of its are. */
 	std::array<uint32_t, kMaxTextureLayers> layerHeld_{};
+	std::vector<Alternative> alternatives_;
 };
 
 } /* namespace facewire::protocol */
