@@ -138,6 +138,8 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 	modelSessionSent_ = false;
 	refilled_ = now;
 	tokens_ = limited() ? double(kMaxDatagramSize + config_.ipHeaderSize) : 0;
+	/* The base frame's keyframe comes right after start(): the headroom holds from the first second. */
+	lastKeyframePushed_ = now;
 	return p;
 }
 
@@ -149,6 +151,7 @@ Result<std::size_t, EncodeError> SenderSession::pushKeyframe(const KeyframeRecor
 	if (!m)
 		return unexpected(m.error());
 	lastFrame_ = record.frame;
+	lastKeyframePushed_ = now;
 	if (record.frame == params_.baseFrame)
 		baseKeyframe_ = KeyframeMessage{ params_.pointCount, { codeIntra(record) } };
 	keyframes_.push_back({ std::move(*m), now });
@@ -221,7 +224,10 @@ bool SenderSession::textureFits(std::size_t size, SessionTime now)
 	 * keyframes of the rest of that second find it full.
 	 */
 	const double seen = std::chrono::duration<double>(std::min(kRateWindow, now - started_)).count();
-	const double reserve = double(priorityWindowSum_) / std::max(seen, 0.05) + double(kKeyframeHeadroom) * keyframe;
+	/* The headroom is for the next keyframe: none while none come (the face lost, the input over). */
+	const bool flowing = now - lastKeyframePushed_ < kRateWindow;
+	const double reserve = double(priorityWindowSum_) / std::max(seen, 0.05) +
+			       (flowing ? double(kKeyframeHeadroom) * keyframe : 0.0);
 	return tokens_ >= double(size) && double(total + size) <= bytesPerSecond() &&
 	       texture + double(size) + reserve <= bytesPerSecond();
 }

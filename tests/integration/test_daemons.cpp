@@ -435,11 +435,13 @@ TEST(Daemons, FourKbitLinkShowsACoarseTextureFirst)
 	const fs::path txStats = scratch() / "k4-tx.json";
 	/*
 	 * A progressive, cropped texture (docs/protocol.md 11.16): a coarse layer
-	 * first, then the finest. 2 KB in all (not the default 4), so that it is in
-	 * within the run: 4 kbit/s carry the rest at about a fragment a second.
+	 * first, then the finest. 2 KB in all (not the default 4) and 5 s of
+	 * input, so that it is in well within the run: beside the keyframes 4
+	 * kbit/s carry the rest at a fragment every second or two, after the
+	 * input at the whole link.
 	 */
 	const PairRun r = runPair("k4", addr, addr, {},
-				  { "--frames", "300", "--max-kbps", "4", "--texture-bytes", "2000", "--stats-json",
+				  { "--frames", "150", "--max-kbps", "4", "--texture-bytes", "2000", "--stats-json",
 				    txStats.string() });
 	ASSERT_EQ(r.senderCode, 0);
 	ASSERT_EQ(r.receiverCode, 0);

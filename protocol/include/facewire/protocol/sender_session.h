@@ -432,6 +432,7 @@ private:
 	std::size_t windowSum_ = 0;
 	std::size_t priorityWindowSum_ = 0;
 	SessionTime started_{ 0 };
+	SessionTime lastKeyframePushed_{ 0 };
 	/* The base frame's record, intra, repeated with SESSION replies and texture passes. */
 	std::optional<KeyframeMessage> baseKeyframe_;
 	std::size_t lastKeyframeSize_ = 0;	/* the largest keyframe datagram so far (intra ones) */
