@@ -435,13 +435,13 @@ TEST(Daemons, FourKbitLinkShowsACoarseTextureFirst)
 	const fs::path txStats = scratch() / "k4-tx.json";
 	/*
 	 * A progressive, cropped texture (docs/protocol.md 11.16): a coarse layer
-	 * first, then the finest. 2 KB in all (not the default 4) and 5 s of
-	 * input, so that it is in well within the run: beside the keyframes 4
-	 * kbit/s carry the rest at a fragment every second or two, after the
-	 * input at the whole link.
+	 * first, then the finest. 2 KB in all (not the default 4) and 3 s of
+	 * input, so that it is in well within the run's 30 s, under TSan too
+	 * (27 s with 5 s of input): beside the keyframes 4 kbit/s carry the rest
+	 * at a fragment every second or two, after the input at the whole link.
 	 */
 	const PairRun r = runPair("k4", addr, addr, {},
-				  { "--frames", "150", "--max-kbps", "4", "--texture-bytes", "2000", "--stats-json",
+				  { "--frames", "90", "--max-kbps", "4", "--texture-bytes", "2000", "--stats-json",
 				    txStats.string() });
 	ASSERT_EQ(r.senderCode, 0);
 	ASSERT_EQ(r.receiverCode, 0);
