@@ -39,20 +39,26 @@ bool KeyframeEncoder::modelCodesValid(const KeyframeModelCodes &m) const
 	return true;
 }
 
-Result<KeyframeMessage, EncodeError> KeyframeEncoder::encode(const KeyframeRecord &record)
+std::optional<EncodeError> KeyframeEncoder::check(const KeyframeRecord &record) const
 {
 	if (config_.pointCount == 0 || config_.redundancy == 0 || config_.redundancy > kMaxRecords)
-		return unexpected(EncodeError::BadValue);
+		return EncodeError::BadValue;
 	if (record.coords.size() != 2 * static_cast<std::size_t>(config_.pointCount))
-		return unexpected(EncodeError::BadValue);
+		return EncodeError::BadValue;
 	for (int32_t v : record.coords)
 		if (v < kCoordMin || v > kCoordMax)
-			return unexpected(EncodeError::BadValue);
+			return EncodeError::BadValue;
 	if (last_ && record.frame <= last_->frame)
-		return unexpected(EncodeError::BadOrder);
-
+		return EncodeError::BadOrder;
 	if (record.model && !modelCodesValid(*record.model))
-		return unexpected(EncodeError::BadValue);
+		return EncodeError::BadValue;
+	return std::nullopt;
+}
+
+Result<KeyframeMessage, EncodeError> KeyframeEncoder::encode(const KeyframeRecord &record)
+{
+	if (const auto error = check(record))
+		return unexpected(*error);
 
 	const bool periodic = config_.intraPeriod != 0 && count_ % config_.intraPeriod == 0;
 	const bool intra = !last_ || forceIntra_ || periodic;

@@ -7,6 +7,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
+#include <limits>
 #include <tuple>
 
 namespace facewire::protocol {
@@ -28,6 +30,8 @@ constexpr std::size_t kKeyframeHeadroom = 1;
 constexpr SessionTime kCoarseFirstLimit = std::chrono::seconds(3);
 /* Assumed size of one record until full-sized keyframe datagrams were sent (an intra one is ~150). */
 constexpr std::size_t kAssumedRecordSize = 100;
+/* The least of the window keyframes keep beside a pass, however thin the link (SenderSession::keyframeShare). */
+constexpr double kLeastKeyframeShare = 0.25;
 /*
  * Smallest automatic fragment: below this, headers dominate (41 bytes of
  * UDP/IP, v2 header and fragment header each; at 64 bytes they were 39% of
@@ -64,7 +68,11 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 			 * one-second window more closely (at 16 kbit/s: 207 bytes).
 			 */
 			const double eighth = bytesPerSecond() / 8 - double(config_.ipHeaderSize + kOverhead + kFragmentHeaderSize);
-			fragmentSize = static_cast<uint16_t>(std::clamp<double>(eighth, kMinAutoFragment, kMaxFragmentPayload));
+			/* The floor, but at most half the window on the wire: below 4 kbit/s a fragment must leave keyframes room. */
+			const double half = bytesPerSecond() / 2 - double(config_.ipHeaderSize + kOverhead + kFragmentHeaderSize +
+									   config_.sealGrowth);
+			const double floor = std::clamp<double>(half, 32, kMinAutoFragment);
+			fragmentSize = static_cast<uint16_t>(std::clamp<double>(eighth, floor, kMaxFragmentPayload));
 			/*
 			 * A layered texture's coarse layer in fragments of its own, as
 			 * near that size as divide it evenly: its last one carries
@@ -79,7 +87,7 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 				 * One: only if not below the floor, or a tiny coarse layer
 				 * would cut the whole texture small.
 				 */
-				if (pieces >= 2 || even >= kMinAutoFragment)
+				if (pieces >= 2 || even >= floor)
 					fragmentSize = static_cast<uint16_t>(even);
 			}
 		}
@@ -116,6 +124,9 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 	window_.clear();
 	windowSum_ = 0;
 	priorityWindowSum_ = 0;
+	keyframeWindowSum_ = 0;
+	keyframesShareBlocked_ = false;
+	keyframeRetry_ = SessionTime{ INT64_MIN / 2 };
 	started_ = now;
 	sequence_ = config_.initialSequence;
 	datagramsSent_ = 0;
@@ -147,20 +158,57 @@ Result<std::size_t, EncodeError> SenderSession::pushKeyframe(const KeyframeRecor
 {
 	if (!running_)
 		return unexpected(EncodeError::BadOrder);
-	auto m = encoder_.encode(record);
-	if (!m)
-		return unexpected(m.error());
+	if (const auto error = encoder_.check(record))
+		return unexpected(*error);
+	if (!keyframes_.empty() && record.frame <= keyframes_.back().record.frame)
+		return unexpected(EncodeError::BadOrder);
 	lastFrame_ = record.frame;
 	lastKeyframePushed_ = now;
 	if (record.frame == params_.baseFrame)
 		baseKeyframe_ = KeyframeMessage{ params_.pointCount, { codeIntra(record) } };
-	keyframes_.push_back({ std::move(*m), now });
-	/* The newest datagram repeats redundancy - 1 of the dropped ones. */
+	if (keyframes_.empty())
+		heldSince_ = now;
+	keyframes_.push_back({ record, now });
 	while (keyframes_.size() > std::max<std::size_t>(config_.keyframeQueue, 1)) {
-		keyframes_.pop_front();
+		keyframes_.erase(keyframes_.begin() + static_cast<std::ptrdiff_t>(thinningVictim()));
 		stats_.keyframesDropped++;
 	}
 	return keyframes_.size();
+}
+
+/*
+ * The receiver interpolates across a dropped keyframe, so the cheapest to
+ * drop is the one nearest (worst point, in coordinate units) to the line
+ * between its neighbours at its frame: the one before it queued, or the
+ * last one coded. The newest has no neighbour after it yet and stays; so
+ * does a first keyframe with nothing before it (it starts the track).
+ */
+std::size_t SenderSession::thinningVictim() const
+{
+	/* None to weigh (two queued, nothing coded): the first starts the track and goes first; the newer one waits for it no longer. */
+	std::size_t victim = keyframes_.size() - 1;
+	double least = std::numeric_limits<double>::infinity();
+	for (std::size_t i = 0; i + 1 < keyframes_.size(); i++) {
+		const KeyframeRecord *before = i > 0 ? &keyframes_[i - 1].record
+						     : encoder_.last() ? &*encoder_.last() : nullptr;
+		if (!before)
+			continue;
+		const KeyframeRecord &at = keyframes_[i].record;
+		const KeyframeRecord &after = keyframes_[i + 1].record;
+		const double t = double(at.frame - before->frame) / double(after.frame - before->frame);
+		double worst = 0;
+		for (std::size_t c = 0; c + 1 < at.coords.size(); c += 2) {
+			const double dx = before->coords[c] + t * (after.coords[c] - before->coords[c]) - at.coords[c];
+			const double dy = before->coords[c + 1] + t * (after.coords[c + 1] - before->coords[c + 1]) -
+					  at.coords[c + 1];
+			worst = std::max(worst, dx * dx + dy * dy);
+		}
+		if (worst < least) {
+			least = worst;
+			victim = i;
+		}
+	}
+	return victim;
 }
 
 /* ---- pacing ------------------------------------------------------------- */
@@ -182,6 +230,8 @@ std::size_t SenderSession::windowBytes(SessionTime now)
 		windowSum_ -= window_.front().size;
 		if (window_.front().priority)
 			priorityWindowSum_ -= window_.front().size;
+		if (window_.front().keyframe)
+			keyframeWindowSum_ -= window_.front().size;
 		window_.pop_front();
 	}
 	return windowSum_;
@@ -192,7 +242,54 @@ bool SenderSession::priorityFits(std::size_t size, SessionTime now)
 {
 	if (!limited())
 		return true;
-	return double(windowBytes(now) + size) <= bytesPerSecond();
+	return double(windowBytes(now) + size + stopReserve_) <= bytesPerSecond();
+}
+
+bool SenderSession::passWaiting() const
+{
+	if (passIndex_ || modelPassIndex_)
+		return true;
+	for (const auto &[id, p] : peers_)
+		if (!p.repairQueue.empty() || !p.modelRepairQueue.empty())
+			return true;
+	return false;
+}
+
+/*
+ * The stream's keyframes: the hard limit, and beside a pass their share of
+ * it, so that the pass is not starved by a keyframe stream as fast as the
+ * link (the backlog waits, goes in one datagram, and is thinned).
+ */
+bool SenderSession::keyframeFits(std::size_t size, SessionTime now)
+{
+	if (!priorityFits(size, now))
+		return false;
+	/* One record alone whatever its size, when no other went this second: a keyframe bigger than the share still goes. */
+	if (!limited() || keyframeShare() >= 1 || !passWaiting() || (keyframeWindowSum_ == 0 && keyframeAlone_))
+		return true;
+	if (double(keyframeWindowSum_ + size) <= keyframeShare() * bytesPerSecond())
+		return true;
+	if (!keyframesShareBlocked_)
+		stats_.keyframesShareLimited++;
+	keyframesShareBlocked_ = true;
+	return false;
+}
+
+/*
+ * keyframeShare, but never so much that the rest of the window cannot hold
+ * one texture fragment beside a control message: on a thin link a
+ * fragment is a large part of a second (248 of 500 bytes at 4 kbit/s), and
+ * a quarter of the window would never fit one. A quarter at the least.
+ */
+double SenderSession::keyframeShare() const
+{
+	if (!limited() || config_.keyframeShare >= 1)
+		return 1;
+	const double fragment = double(params_.fragmentSize + kOverhead + kFragmentHeaderSize + config_.sealGrowth +
+				       config_.ipHeaderSize);
+	const double control = double(kOverhead + kHeartbeatBodySize + config_.sealGrowth + config_.ipHeaderSize);
+	const double room = 1 - (fragment + control) / bytesPerSecond();
+	return std::clamp(std::min(config_.keyframeShare, room), kLeastKeyframeShare, 1.0);
 }
 
 /*
@@ -226,23 +323,29 @@ bool SenderSession::textureFits(std::size_t size, SessionTime now)
 	const double seen = std::chrono::duration<double>(std::min(kRateWindow, now - started_)).count();
 	/* The headroom is for the next keyframe: none while none come (the face lost, the input over). */
 	const bool flowing = now - lastKeyframePushed_ < kRateWindow;
-	const double reserve = double(priorityWindowSum_) / std::max(seen, 0.05) +
-			       (flowing ? double(kKeyframeHeadroom) * keyframe : 0.0);
+	double reserve = double(priorityWindowSum_) / std::max(seen, 0.05) +
+			 (flowing ? double(kKeyframeHeadroom) * keyframe : 0.0);
+	/* Keyframes keep to their share beside a pass: the reserve need not hold more of them. */
+	if (keyframeShare() < 1)
+		reserve = std::min(reserve, double(priorityWindowSum_ - keyframeWindowSum_) / std::max(seen, 0.05) +
+						    keyframeShare() * bytesPerSecond());
 	return tokens_ >= double(size) && double(total + size) <= bytesPerSecond() &&
 	       texture + double(size) + reserve <= bytesPerSecond();
 }
 
-void SenderSession::charge(std::size_t size, bool priority, SessionTime now)
+void SenderSession::charge(std::size_t size, bool priority, bool keyframe, SessionTime now)
 {
 	if (!limited())
 		return;
 	refill(now);
 	tokens_ -= double(size);
 	(void)windowBytes(now);
-	window_.push_back({ now, size, priority });
+	window_.push_back({ now, size, priority, keyframe });
 	windowSum_ += size;
 	if (priority)
 		priorityWindowSum_ += size;
+	if (keyframe)
+		keyframeWindowSum_ += size;
 	stats_.maxWindowBytes = std::max(stats_.maxWindowBytes, windowSum_);
 }
 
@@ -279,7 +382,8 @@ SenderSession::SendVerdict SenderSession::trySend(std::vector<Outgoing> &out, co
 		return SendVerdict::EncodeFailed;
 	const std::size_t sealed = bytes->size() + (type == MessageType::Session ? config_.sessionSealGrowth : config_.sealGrowth);
 	const std::size_t wire = sealed + config_.ipHeaderSize;
-	if ((lane == Lane::Priority && !priorityFits(wire, now)) || (lane == Lane::Texture && !textureFits(wire, now)))
+	if ((lane == Lane::Priority && !priorityFits(wire, now)) || (lane == Lane::Keyframe && !keyframeFits(wire, now)) ||
+	    (lane == Lane::Texture && !textureFits(wire, now)))
 		return SendVerdict::RateLimited;
 	/* The stream destination is configured, not claimed: only return traffic needs a proven address. */
 	Peer *p = nullptr;
@@ -322,7 +426,21 @@ SenderSession::SendVerdict SenderSession::trySend(std::vector<Outgoing> &out, co
 	lastSent_ = now;
 	if (!h.shortForm())
 		lastLong_ = now;
-	charge(wire, type != MessageType::BaseTexture, now);
+	charge(wire, type != MessageType::BaseTexture, lane == Lane::Keyframe, now);
+	switch (type) {
+	case MessageType::Keyframe:
+		(to ? stats_.split.repairs : stats_.split.keyframes) += wire;
+		break;
+	case MessageType::BaseTexture:
+		(to ? stats_.split.repairs : stats_.split.texture) += wire;
+		break;
+	case MessageType::ShapeModel:
+		(to ? stats_.split.repairs : stats_.split.model) += wire;
+		break;
+	default:
+		stats_.split.control += wire;
+		break;
+	}
 	stats_.sent.add(type, bytes->size(), config_.ipHeaderSize);
 	out.push_back(Outgoing{ std::move(*bytes), to, type });
 	return SendVerdict::Sent;
@@ -373,30 +491,8 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		nextSession_ = now + (answered ? config_.sessionRepeatHandshaken : config_.sessionRepeat);
 	}
 
-	if (config_.maxDelay.count() > 0) {
-		if (keyframesDue(now) && (!coarseFirst || stats_.keyframesSent == 0))
-			sendHeldKeyframes(out, now, Lane::Priority);
-	}
-	while (config_.maxDelay.count() == 0 && !keyframes_.empty() && (!coarseFirst || stats_.keyframesSent == 0)) {
-		const uint32_t keyframeSequence = sequence_;
-		const SendVerdict v = trySend(out, Message{ keyframes_.front().message }, std::nullopt, Lane::Priority, now);
-		if (v == SendVerdict::EncodeFailed) {
-			keyframes_.pop_front();
-			continue;
-		}
-		if (v != SendVerdict::Sent)
-			break;
-		const std::size_t size = out.back().bytes.size();
-		/* The encoder's message: the new record first, then the redundancy. */
-		countParts(out.back().bytes, { keyframes_.front().message.records.front() });
-		rememberKeyframes(keyframeSequence, { keyframes_.front().message.records.front() });
-		lastKeyframeSize_ = std::max(lastKeyframeSize_, size);
-		keyframesSized_++;
-		meanKeyframeSize_ += (double(size) - meanKeyframeSize_) / double(std::min<uint64_t>(keyframesSized_, 64));
-		stats_.maxKeyframeDelay = std::max(stats_.maxKeyframeDelay, now - keyframes_.front().pushed);
-		stats_.keyframesSent++;
-		keyframes_.pop_front();
-	}
+	if (keyframesDue(now) && (!coarseFirst || stats_.keyframesSent == 0))
+		sendHeldKeyframes(out, now, Lane::Keyframe);
 
 	/* Keyframes a peer lost: behind the stream's new ones, ahead of everything else. */
 	sendSequenceRepairs(out, now);
@@ -540,12 +636,12 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 	return out;
 }
 
-/* Held long enough, or enough held that the next would not fit beside their redundancy. */
+/* Held long enough (at once without maxDelay), or enough held that the next would not fit beside their redundancy. */
 bool SenderSession::keyframesDue(SessionTime now) const
 {
 	if (keyframes_.empty())
 		return false;
-	return now >= keyframes_.front().pushed + config_.maxDelay || keyframes_.size() >= kMaxRecords / 2;
+	return config_.maxDelay.count() == 0 || now >= heldSince_ + config_.maxDelay || keyframes_.size() >= holdLimit();
 }
 
 /*
@@ -555,47 +651,92 @@ bool SenderSession::keyframesDue(SessionTime now) const
  */
 void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime now, Lane lane)
 {
+	/*
+	 * Refused by the window, or by the share beside a pass, even one record
+	 * alone: nothing changes that until an entry leaves the window or the
+	 * pass ends (more records held only make the datagram bigger), so do
+	 * not code them all again at every poll till then.
+	 */
+	if (lane == Lane::Keyframe && now < keyframeRetry_ && passWaiting() == keyframeRetryPass_)
+		return;
 	while (!keyframes_.empty()) {
-		/* As many held as fit with none of the redundancy (a run of intra records may not all fit). */
-		std::vector<CodedKeyframe> fresh;
-		for (auto it = keyframes_.rbegin(); it != keyframes_.rend(); ++it)
-			if (!it->message.records.empty())
-				fresh.push_back(it->message.records.front());
+		/*
+		 * Coded now, oldest first, each predicted from the one before it:
+		 * states[i] is the encoder after the oldest i + 1, kept when those
+		 * go. A record dropped before it went is then never a reference.
+		 */
+		KeyframeEncoder encoder = encoder_;
+		std::vector<KeyframeEncoder> states;
+		std::vector<CodedKeyframe> coded;
+		for (std::size_t i = 0; i < std::min<std::size_t>(keyframes_.size(), kMaxRecords); i++) {
+			auto m = encoder.encode(keyframes_[i].record);
+			if (!m)
+				break;
+			coded.push_back(m->records.front());
+			states.push_back(encoder);
+		}
+		if (coded.empty()) {
+			/* pushKeyframe checked it: only a change of state since (none is known) can get here. */
+			keyframes_.pop_front();
+			continue;
+		}
 		std::vector<CodedKeyframe> redundant;
 		const std::size_t groups = encoder_.redundancy() > 0 ? encoder_.redundancy() - 1 : 0;
 		for (std::size_t g = 0; g < std::min(groups, sentGroups_.size()); g++)
 			for (const CodedKeyframe &r : sentGroups_[g])
-				if (fresh.size() + redundant.size() < kMaxRecords)
+				if (coded.size() + redundant.size() < kMaxRecords)
 					redundant.push_back(r);
-		std::size_t take = fresh.size();
+		std::size_t take = coded.size();
 		SendVerdict v = SendVerdict::EncodeFailed;
 		const uint32_t keyframeSequence = sequence_;
+		std::vector<CodedKeyframe> group;
+		/*
+		 * The oldest `take` held, newest first, and the redundancy. Too big
+		 * for a datagram, or for what the rate has room for now: fewer of
+		 * the redundancy first, then fewer held (a full backlog may be more
+		 * than a thin link's whole window).
+		 */
 		while (take > 0) {
-			KeyframeMessage m{ params_.pointCount, {} };
-			/* The oldest `take` held (the front of the queue) and the redundancy: fewer of it first, then fewer held. */
-			m.records.assign(fresh.end() - static_cast<std::ptrdiff_t>(take), fresh.end());
+			group.assign(std::make_reverse_iterator(coded.begin() + static_cast<std::ptrdiff_t>(take)),
+				     coded.rend());
+			KeyframeMessage m{ params_.pointCount, group };
 			m.records.insert(m.records.end(), redundant.begin(), redundant.end());
+			keyframeAlone_ = m.records.size() == 1;
 			v = trySend(out, Message{ m }, std::nullopt, lane, now);
-			if (v != SendVerdict::EncodeFailed)
+			keyframeAlone_ = false;
+			if (v != SendVerdict::EncodeFailed && v != SendVerdict::RateLimited)
 				break;
 			if (!redundant.empty())
 				redundant.pop_back();
-			else
+			else if (take > 1 || v == SendVerdict::EncodeFailed)
 				take--;
+			else
+				break;
 		}
 		if (v == SendVerdict::EncodeFailed) {
 			/* Not even one alone: the record cannot go (it never could in v1 either). */
 			keyframes_.pop_front();
 			continue;
 		}
-		if (v != SendVerdict::Sent)
+		if (v != SendVerdict::Sent) {
+			if (v == SendVerdict::RateLimited && lane == Lane::Keyframe) {
+				keyframeRetry_ = now;
+				for (const auto &w : window_)
+					if (w.sent + kRateWindow > now) {
+						keyframeRetry_ = w.sent + kRateWindow;
+						break;
+					}
+				keyframeRetryPass_ = passWaiting();
+			}
 			return;
+		}
+		keyframesShareBlocked_ = false;
+		encoder_ = std::move(states[take - 1]);
 		const std::size_t size = out.back().bytes.size();
-		countParts(out.back().bytes, std::vector<CodedKeyframe>(fresh.end() - static_cast<std::ptrdiff_t>(take), fresh.end()));
+		countParts(out.back().bytes, group);
 		lastKeyframeSize_ = std::max(lastKeyframeSize_, size);
 		keyframesSized_++;
 		meanKeyframeSize_ += (double(size) - meanKeyframeSize_) / double(std::min<uint64_t>(keyframesSized_, 64));
-		std::vector<CodedKeyframe> group(fresh.end() - static_cast<std::ptrdiff_t>(take), fresh.end());
 		rememberKeyframes(keyframeSequence, group);
 		sentGroups_.push_front(std::move(group));
 		while (sentGroups_.size() > kMaxRecords)
@@ -605,6 +746,8 @@ void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime no
 			stats_.keyframesSent++;
 			keyframes_.pop_front();
 		}
+		if (!keyframes_.empty())
+			heldSince_ = keyframes_.front().pushed;
 	}
 }
 
@@ -759,17 +902,42 @@ void SenderSession::sendSequenceRepairs(std::vector<Outgoing> &out, SessionTime 
 	}
 }
 
-std::vector<Outgoing> SenderSession::stop(SessionTime now, ByeReason reason)
+/* The window's bytes fall as entries expire: the first moment `copies` BYEs fit beside what is left. */
+SessionTime SenderSession::byeReady(unsigned copies, SessionTime now)
+{
+	if (!limited())
+		return now;
+	const std::size_t bye = byeSize(copies);
+	std::size_t sum = windowBytes(now);
+	SessionTime at = now;
+	for (const auto &w : window_) {
+		if (double(sum + bye) <= bytesPerSecond())
+			break;
+		sum -= w.size;
+		at = w.sent + kRateWindow;
+	}
+	return at;
+}
+
+std::vector<Outgoing> SenderSession::stop(SessionTime now, ByeReason reason, unsigned copies)
 {
 	std::vector<Outgoing> out;
 	if (!running_)
 		return out;
-	/* Keyframes still held for company go now, before the BYE that names the last of them. */
-	if (config_.maxDelay.count() > 0)
-		sendHeldKeyframes(out, now, Lane::Unpaced);
-	/* BYE is not paced: it is tiny and the last thing sent. */
-	(void)trySend(out, Message{ Bye{ lastFrame_, reason } }, std::nullopt, Lane::Unpaced, now);
+	/*
+	 * Keyframes still held go now, before the BYE that names the last of
+	 * them: on a rated link as many as the window allows.
+	 */
+	stopReserve_ = byeSize(copies);
+	sendHeldKeyframes(out, now, limited() ? Lane::Priority : Lane::Unpaced);
+	stopReserve_ = 0;
+	/* BYE is not paced (byeReady says when it fits): it is tiny and the last thing sent. */
+	if (trySend(out, Message{ Bye{ lastFrame_, reason } }, std::nullopt, Lane::Unpaced, now) == SendVerdict::Sent)
+		for (unsigned c = 1; c < copies; c++)
+			charge(out.back().bytes.size() + config_.sealGrowth + config_.ipHeaderSize, true, false, now);
 	running_ = false;
+	/* What the window had no room for ends here. */
+	stats_.keyframesDropped += keyframes_.size();
 	keyframes_.clear();
 	sentGroups_.clear();
 	peers_.clear();
@@ -809,8 +977,8 @@ SessionTime SenderSession::nextWakeup() const
 	 * once it is (the last poll found them due), they wait only for the rate.
 	 */
 	bool holding = false;
-	if (config_.maxDelay.count() > 0 && !keyframes_.empty() && keyframes_.size() < kMaxRecords / 2) {
-		const SessionTime due = keyframes_.front().pushed + config_.maxDelay;
+	if (config_.maxDelay.count() > 0 && !keyframes_.empty() && keyframes_.size() < holdLimit()) {
+		const SessionTime due = heldSince_ + config_.maxDelay;
 		holding = due > lastPoll_;
 		if (holding)
 			t = std::min(t, due);

@@ -112,8 +112,14 @@ struct Link {
 			sentLog.emplace_back(now, o.bytes.size());
 			if (auto d = decodeDatagram(o.bytes)) {
 				newestSent = d->header.sequence;
-				if (!o.to && std::holds_alternative<KeyframeMessage>(d->message))
+				if (!o.to && std::holds_alternative<KeyframeMessage>(d->message)) {
 					keyframeSequences.push_back(d->header.sequence);
+					/* The records it is the first to carry (a backlog shares a datagram). */
+					auto &fresh = newFrames[d->header.sequence];
+					for (const CodedKeyframe &c : std::get<KeyframeMessage>(d->message).records)
+						if (carried.insert(c.frame).second)
+							fresh.push_back(c.frame);
+				}
 			}
 			if (!o.to || *o.to == receiverId)
 				if (receiverOn)
@@ -203,6 +209,8 @@ struct Link {
 	std::vector<std::pair<SessionTime, std::size_t>> sentLog;
 	uint32_t newestSent = 0;
 	std::vector<uint32_t> keyframeSequences;	/* the stream's KEYFRAME datagrams (short ones: their low 16 bits) */
+	std::map<uint32_t, std::vector<uint32_t>> newFrames;	/* by those sequences: the frames each carried first */
+	std::set<uint32_t> carried;
 	PeerId receiverId = kReceiver;	/* its address, as the sender knows it */
 };
 
@@ -1404,7 +1412,11 @@ TEST(SessionLinkV2, RepairsStoppedByTheRateLimitGoOnWhereTheyStopped)
 						times[c.frame]++;
 			}
 		}
-	EXPECT_EQ(times.size(), 8u);
+	std::size_t expected = 0;
+	for (std::size_t i = n - 8; i < n; i++)
+		expected += link.newFrames[link.keyframeSequences[i]].size();
+	EXPECT_GE(expected, 8u);
+	EXPECT_EQ(times.size(), expected);
 	EXPECT_GE(datagrams, 2u);
 	for (const auto &[frame, count] : times)
 		EXPECT_EQ(count, 1) << "frame " << frame;
@@ -1544,4 +1556,117 @@ TEST(SessionLinkV2, TheCoarseLayerArrivesFirstOnAThinLink)
 	EXPECT_EQ(link.sender.stats().keyframesDropped, 0u);
 	for (const auto &[frame, r] : link.pushed)
 		EXPECT_TRUE(link.records.count(frame)) << frame;
+}
+
+/*
+ * The one knob (docs/operations.md, "One knob"): a keyframe stream twice
+ * as fast as a 4 kbit/s link. Beside the texture's pass the keyframes keep
+ * to their share, so the texture still comes; the backlog goes in shared
+ * datagrams; and the keyframes dropped to fit were never references, so
+ * every one that arrives decodes bit-exactly.
+ */
+namespace {
+
+struct ShareRun {
+	std::optional<SessionTime> textureTime;
+	std::size_t received = 0, wrong = 0, keyframeDatagrams = 0, maxWindow = 0;
+	uint64_t dropped = 0, shareLimited = 0, missingReference = 0, splitTotal = 0, sentTotal = 0;
+	int wakeupsNotAhead = 0;
+};
+
+ShareRun runShare(double share)
+{
+	SenderConfig sc = senderConfig(0x5ba7e);
+	sc.wireVersion = kVersion2;
+	sc.maxKbps = 4;
+	sc.redundancy = 1;
+	sc.keyframeShare = share;
+	sc.sessionRepeatHandshaken = 30s;
+	const auto tex = makeTexture(2000, 21);
+	Link link(sc, {}, {}, {}, 17);
+	EXPECT_TRUE(link.sender.start(baseParams(), tex, 0us).ok());
+	link.sender.setDestination(link.receiverId);
+	/* Ten keyframes a second, each alone ~110 bytes on the wire: ~8.8 kbit/s. */
+	link.periodMs = 100;
+	link.run(0us, 30s);
+	/* The end of the input waits for room for its three BYEs: they keep to the rate too. */
+	const SessionTime bye = link.sender.byeReady(3, 30s);
+	EXPECT_GE(bye, 30s);
+	EXPECT_LE(bye, 31s);
+	EXPECT_FALSE(link.sender.stop(bye, ByeReason::Normal, 3).empty());
+	ShareRun r;
+	r.textureTime = link.receiver.stats().textureTime;
+	for (const auto &[frame, rec] : link.records) {
+		r.received++;
+		r.wrong += link.pushed.at(frame) != rec;
+	}
+	const auto &s = link.sender.stats();
+	r.keyframeDatagrams = s.sent[MessageType::Keyframe].datagrams;
+	r.maxWindow = s.maxWindowBytes;
+	r.dropped = s.keyframesDropped;
+	r.shareLimited = s.keyframesShareLimited;
+	r.missingReference = link.receiver.stats().missingReference;
+	r.splitTotal = s.split.total();
+	r.sentTotal = s.sent.total().wireBytes;
+	r.wakeupsNotAhead = link.wakeupsNotAhead;
+	return r;
+}
+
+} /* namespace */
+
+TEST(SessionLinkV2, AKeyframeStreamFasterThanTheLinkLeavesTheTextureItsShare)
+{
+	const ShareRun shared = runShare(0.75), greedy = runShare(1.0);
+	/* Keyframes that take what they need leave the texture nothing it can use in 30 s. */
+	EXPECT_FALSE(greedy.textureTime.has_value());
+	ASSERT_TRUE(shared.textureTime.has_value());
+	EXPECT_LT(*shared.textureTime, 25s);
+	EXPECT_GT(shared.shareLimited, 0u);
+	for (const ShareRun *r : { &shared, &greedy }) {
+		EXPECT_LE(r->maxWindow, 500u);
+		/* Dropped to fit, never a reference: what arrives is what was pushed. */
+		EXPECT_GT(r->dropped, 0u);
+		EXPECT_EQ(r->wrong, 0u);
+		EXPECT_EQ(r->missingReference, 0u);
+		/* The backlog shares datagrams. */
+		EXPECT_LT(r->keyframeDatagrams * 2, r->received);
+		EXPECT_EQ(r->splitTotal, r->sentTotal);
+		EXPECT_EQ(r->wakeupsNotAhead, 0);
+	}
+	RecordProperty("texture_ms", static_cast<int>(shared.textureTime->count() / 1000));
+	RecordProperty("keyframes_received", static_cast<int>(shared.received));
+	RecordProperty("keyframes_dropped", static_cast<int>(shared.dropped));
+}
+
+TEST(SessionLink, AFullQueueDropsTheKeyframeTheReceiverMissesLeast)
+{
+	/* Frames 0..27 on one straight line, but frame 3 far off it (a blink, say). */
+	const auto record = [](uint32_t frame) {
+		KeyframeRecord r;
+		r.frame = frame;
+		for (int i = 0; i < 70; i++) {
+			r.coords.push_back(300 + 4 * i + 2 * int32_t(frame) + (frame == 3 ? 40 : 0));
+			r.coords.push_back(300 + 3 * (i % 17) + int32_t(frame));
+		}
+		return r;
+	};
+	SenderConfig sc = senderConfig(0xd40b);
+	sc.maxKbps = 2;
+	sc.redundancy = 1;
+	sc.keyframeQueue = 4;
+	Link link(sc, {}, {}, {}, 23);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(300, 5), 0us).ok());
+	/* All at once: the first seconds of the link hold the SESSION and a few of them. */
+	for (uint32_t f = 0; f < 30; f += 3) {
+		link.pushed[f] = record(f);
+		ASSERT_TRUE(link.sender.pushKeyframe(link.pushed[f], 0us).ok());
+	}
+	link.run(0us, 15s, false);
+	EXPECT_EQ(link.sender.stats().keyframesDropped, 6u);
+	EXPECT_TRUE(link.records.count(0));
+	EXPECT_TRUE(link.records.count(3)) << "the keyframe off the line is kept";
+	EXPECT_TRUE(link.records.count(27)) << "the newest is kept";
+	for (const auto &[frame, rec] : link.records)
+		EXPECT_EQ(rec, link.pushed.at(frame));
+	EXPECT_EQ(link.receiver.stats().missingReference, 0u);
 }

@@ -41,6 +41,14 @@ public:
 	 * indices not increasing below the point count.
 	 */
 	Result<KeyframeMessage, EncodeError> encode(const KeyframeRecord &record);
+	/*
+	 * What encode() would refuse the record for, changing nothing: a
+	 * sender that queues records and encodes them when they go checks
+	 * them as they come.
+	 */
+	std::optional<EncodeError> check(const KeyframeRecord &record) const;
+	/* The last record encoded as the receiver will hold it (none after reset()). */
+	const std::optional<KeyframeRecord> &last() const { return last_; }
 
 	/*
 	 * Records per message from now on, 1..config().redundancy (clamped): the

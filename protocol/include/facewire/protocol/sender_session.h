@@ -115,8 +115,20 @@ struct SenderConfig {
 	 */
 	std::size_t repairHistory = 64;
 	unsigned maxSequenceRepairs = 5;
-	/* Keyframe datagrams waiting for the rate limit; older ones are dropped beyond it. */
+	/*
+	 * Keyframes waiting for the rate limit. Beyond it one is dropped: the
+	 * one the receiver's interpolation between its neighbours misses least
+	 * (never the newest). Records are coded when they go, so a dropped one
+	 * is never a reference, and a backlog goes in one datagram.
+	 */
 	std::size_t keyframeQueue = 8;
+	/*
+	 * With maxKbps, while a texture or model pass (or repair) waits: the
+	 * most of the one-second window keyframe datagrams may take, so that
+	 * a keyframe stream as fast as the link still leaves the texture a
+	 * share (docs/protocol.md 6d, "Rate"). 1: keyframes take what they need.
+	 */
+	double keyframeShare = 0.75;
 	/*
 	 * Several keyframes per datagram: a new keyframe waits up to this long
 	 * for others to share its datagram (0: each goes alone, at once). The
@@ -177,7 +189,8 @@ struct SenderStats {
 	uint64_t modelsSet = 0;		/* shape models the session named (setModel) */
 	uint64_t modelPasses = 0;	/* complete passes of the current model to the stream destination */
 	uint64_t modelRepairsSent = 0;	/* model fragments sent to a peer on NACK or REQUEST */
-	uint64_t keyframesDropped = 0;	/* queue overflow under the rate limit */
+	uint64_t keyframesDropped = 0;	/* queue overflow under the rate limit (the least missed one each time) */
+	uint64_t keyframesShareLimited = 0;	/* times keyframes began to wait for their share beside a pass */
 	uint64_t keyframesSent = 0;
 	uint64_t texturePasses = 0;	/* complete passes to the stream destination */
 	uint64_t textureRepeatsSkipped = 0;	/* repeat passes not sent: the destination answers */
@@ -195,6 +208,17 @@ struct SenderStats {
 	uint64_t redundancyChanges = 0;
 	double reportedLoss = 0;		/* the worst handshaken receiver's, smoothed */
 	std::size_t maxWindowBytes = 0;		/* the busiest 1 s on the wire (with maxKbps) */
+	/*
+	 * Where the link went, wire bytes (sealing and UDP/IP headers
+	 * included): KEYFRAME datagrams to the stream destination (the base
+	 * frame's sent again with SESSION among them); texture and model
+	 * passes to it; repairs (fragments, the base keyframe and KEYFRAME
+	 * datagrams sent to one peer); control (SESSION, HEARTBEAT, BYE).
+	 */
+	struct LinkSplit {
+		uint64_t keyframes = 0, texture = 0, model = 0, repairs = 0, control = 0;
+		uint64_t total() const { return keyframes + texture + model + repairs + control; }
+	} split;
 	std::size_t peers = 0;
 	std::size_t handshakenPeers = 0;
 };
@@ -262,8 +286,14 @@ public:
 	/* Everything due now that the rate allows. */
 	std::vector<Outgoing> poll(SessionTime now);
 
-	/* The BYE to send; the session is over after it. */
-	std::vector<Outgoing> stop(SessionTime now, ByeReason reason = ByeReason::Normal);
+	/*
+	 * The BYE to send; the session is over after it. The caller sends it
+	 * `copies` times (a lost BYE only delays a receiver's exit): the rate's
+	 * window counts them all.
+	 */
+	std::vector<Outgoing> stop(SessionTime now, ByeReason reason = ByeReason::Normal, unsigned copies = 1);
+	/* When `copies` BYEs fit the rate's window: an end that can wait (the input's) waits for it, so BYE keeps to the rate too. */
+	SessionTime byeReady(unsigned copies, SessionTime now);
 
 	/* When poll() next has something to do; kNever when stopped. */
 	SessionTime nextWakeup() const;
@@ -321,11 +351,21 @@ private:
 	void refill(SessionTime now);
 	std::size_t windowBytes(SessionTime now);
 	bool priorityFits(std::size_t size, SessionTime now);
+	bool keyframeFits(std::size_t size, SessionTime now);
+	double keyframeShare() const;
+	/* A texture or model pass, or a repair of them, waits for the link: keyframes keep to their share. */
+	bool passWaiting() const;
+	/* The queued keyframe to drop on overflow (see keyframeQueue). */
+	std::size_t thinningVictim() const;
 	bool textureFits(std::size_t size, SessionTime now);
-	void charge(std::size_t size, bool priority, SessionTime now);
+	void charge(std::size_t size, bool priority, bool keyframe, SessionTime now);
 
-	/* How a datagram is paced: the window only, the texture's bucket and reserve, or not at all (BYE). */
-	enum class Lane { Priority, Texture, Unpaced };
+	/*
+	 * How a datagram is paced: the window only; the window and, beside a
+	 * pass, the keyframes' share of it; the texture's bucket and reserve;
+	 * or not at all (BYE).
+	 */
+	enum class Lane { Priority, Keyframe, Texture, Unpaced };
 	enum class SendVerdict { Sent, RateLimited, Amplification, UnprovenShare, Exhausted, EncodeFailed };
 	/*
 	 * The one place a datagram leaves: sequence number, rate (window and
@@ -390,8 +430,9 @@ private:
 	SessionTime lastIntra_{ INT64_MIN / 2 };
 	uint32_t lastFrame_ = 0;
 
+	/* Coded when it goes, by a copy of encoder_ kept only if it went. */
 	struct QueuedKeyframe {
-		KeyframeMessage message;
+		KeyframeRecord record;
 		SessionTime pushed;
 	};
 	std::deque<QueuedKeyframe> keyframes_;
@@ -406,10 +447,25 @@ private:
 	void queueSequenceRepair(PeerId id, Peer &p, SentKeyframes &kept);
 	const SentKeyframes *keptKeyframes(uint32_t sequence) const;
 	void sendSequenceRepairs(std::vector<Outgoing> &out, SessionTime now);
-	/* maxDelay > 0: the new records of the last datagrams sent, newest first (the next one's redundancy). */
+	/* The new records of the last datagrams sent, newest first (the next one's redundancy). */
 	std::deque<std::vector<CodedKeyframe>> sentGroups_;
 	SessionTime lastPoll_{ 0 };
 	bool keyframesDue(SessionTime now) const;
+	/* Held keyframes go once this many wait (the next would not fit beside their redundancy, or the queue is full). */
+	std::size_t holdLimit() const { return std::max<std::size_t>(1, std::min<std::size_t>(kMaxRecords / 2, config_.keyframeQueue)); }
+	/* Since when the queue has not been empty: a hold counts from it (dropping the oldest does not restart it). */
+	SessionTime heldSince_{ 0 };
+	bool keyframesShareBlocked_ = false;
+	/* While stop() sends what is held: the window's room its BYEs need. */
+	std::size_t stopReserve_ = 0;
+	std::size_t byeSize(unsigned copies) const
+	{
+		return (kOverhead + kByeBodySize + config_.sealGrowth + config_.ipHeaderSize) * copies;
+	}
+	bool keyframeAlone_ = false;	/* the datagram being tried holds one record, no redundancy */
+	/* Keyframes found no room even alone: not tried again before this, unless a pass began or ended. */
+	SessionTime keyframeRetry_{ INT64_MIN / 2 };
+	bool keyframeRetryPass_ = false;
 	void sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime now, Lane lane);
 
 	SessionTime nextSession_{ 0 };
@@ -427,10 +483,12 @@ private:
 		SessionTime sent;
 		std::size_t size;
 		bool priority;	/* anything but texture: what the texture must leave room for */
+		bool keyframe;	/* the stream's KEYFRAME datagrams (not repairs): their share */
 	};
 	std::deque<WindowEntry> window_;
 	std::size_t windowSum_ = 0;
 	std::size_t priorityWindowSum_ = 0;
+	std::size_t keyframeWindowSum_ = 0;
 	SessionTime started_{ 0 };
 	SessionTime lastKeyframePushed_{ 0 };
 	/* The base frame's record, intra, repeated with SESSION replies and texture passes. */
