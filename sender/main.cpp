@@ -47,8 +47,9 @@ int main(int argc, char **argv)
 		->check(CLI::Range(1, 8))->capture_default_str();
 	app.add_option("--max-delay-ms", cfg.maxDelayMs,
 		       "Hold a keyframe up to this long to share a datagram with the next: fewer datagrams, fewer header bytes "
-		       "(wire v2 tells receivers; with --wire-version 1 they need --jitter-ms raised by as much)")
-		->check(CLI::Range(0, 1000))->capture_default_str();
+		       "(wire v2 tells receivers; with --wire-version 1 they need --jitter-ms raised by as much). "
+		       "Default: from --max-kbps, 500 below 8 kbit/s, 250 below 12, else 0")
+		->check(CLI::Range(0, 1000));
 	app.add_option("--wire-version", cfg.wireVersion,
 		       "Wire format: 2 (short headers, no CRC on UDP; the default) or 1 (for receivers built before v2; "
 		       "what --key speaks)")

@@ -316,8 +316,10 @@ void ReceiverCore::handle(const proto::ReceiverEvent &event, CoreClock::time_poi
 			if (r.frame == params_.baseFrame)
 				baseFv_ = fv;
 			/* Frames already played out cannot change; a late keyframe for them is only counted. */
-			if (playout_.nextFrame() >= 0 && static_cast<int64_t>(r.frame) < playout_.nextFrame())
+			if (playout_.nextFrame() >= 0 && static_cast<int64_t>(r.frame) < playout_.nextFrame()) {
+				++keyframesLate_;
 				continue;
+			}
 			track_.addKeyframe(r.frame, fv);
 			playout_.onKeyframe(r.frame, now);
 		}
@@ -497,7 +499,7 @@ nlohmann::json ReceiverCore::statsJson() const
 	j["unknown_tag"] = s.unknownTag;
 	j["keyframes"] = { { "received", s.keyframesReceived }, { "recovered", s.keyframesRecovered },
 			   { "repaired", s.keyframesRepaired }, { "lost", s.keyframesLost },
-			   { "missing_reference", s.missingReference } };
+			   { "missing_reference", s.missingReference }, { "late", keyframesLate_ } };
 	j["sequence_repair"] = { { "nacked", s.sequenceNacks }, { "abandoned", s.sequenceRepairsAbandoned } };
 	j["frames"] = { { "rendered", framesRendered_ }, { "reconstructed", reconstructed_ },
 			{ "interpolated", framesInterpolated_ }, { "held", framesHeld_ },

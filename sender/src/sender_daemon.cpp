@@ -29,6 +29,7 @@
 #include "facewire/sender/dlib_face_analyzer.h"
 #include "facewire/sender/file_frame_source.h"
 #include "facewire/sender/keyframe_pipeline.h"
+#include "facewire/sender/link_budget.h"
 #include "facewire/sender/live_frame_source.h"
 #include "facewire/sender/texture_encoder.h"
 
@@ -40,6 +41,8 @@ using Clock = std::chrono::steady_clock;
 namespace proto = facewire::protocol;
 namespace transport = facewire::protocol::transport;
 
+/* BYE goes this many times, 20 ms apart. */
+constexpr unsigned kByeCopies = 3;
 /* Longest the sender stays after its input to finish the texture's first pass. */
 constexpr auto kTextureFinishLimit = std::chrono::seconds(30);
 
@@ -75,6 +78,7 @@ private:
 	void updateDestination();
 	void newSessionIdentity();
 	void finish(const char *why);
+	void finishWhenByeFits();
 	void lingerAfterEnd();
 	/* The keyframe as it goes on the wire: the shape model's codes when receivers hold a model. */
 	proto::KeyframeRecord keyframeRecord(const Keyframe &k);
@@ -107,6 +111,10 @@ private:
 	asio::steady_timer statsTimer_;
 	asio::signal_set signals_;
 	proto::TrafficCounters lastOut_, lastIn_;
+	proto::SenderStats::LinkSplit lastSplit_;
+	nlohmann::json linkSplitJson() const;
+	std::string formatLinkSplit(const proto::SenderStats::LinkSplit &now, const proto::SenderStats::LinkSplit &before,
+				    double seconds) const;
 	int64_t lastFrames_ = 0, lastKeyframes_ = 0;
 	Clock::time_point lastStatsAt_ = Clock::now();
 	common::LogRateLimiter dropLog_;
@@ -135,10 +143,10 @@ int SenderDaemon::setUp()
 {
 	/* The flags check these too; a config built in code must not get past them (a NaN duration is UB). */
 	const double repeat = config_.textureRepeatSeconds;
-	if (!std::isfinite(repeat) || !(repeat == 0 || (repeat >= 1 && repeat <= 3600)) || config_.maxDelayMs < 0 ||
+	if (!std::isfinite(repeat) || !(repeat == 0 || (repeat >= 1 && repeat <= 3600)) || config_.maxDelayMs < -1 ||
 	    config_.maxDelayMs > 1000 || !std::isfinite(config_.maxKbps) || config_.maxKbps < 0 ||
 	    config_.wireVersion < 0 || config_.wireVersion > 2) {
-		FW_LOG(Net, error, "bad configuration: texture repeat {} s (0 or 1 to 3600), max delay {} ms (0 to 1000), "
+		FW_LOG(Net, error, "bad configuration: texture repeat {} s (0 or 1 to 3600), max delay {} ms (0 to 1000, -1: auto), "
 				   "max kbit/s {}, wire version {} (1 or 2)", repeat, config_.maxDelayMs, config_.maxKbps,
 		       config_.wireVersion);
 		return kSenderExitUsage;
@@ -205,11 +213,19 @@ int SenderDaemon::setUp()
 	sessionConfig_.groupDestination = dest->kind == transport::TransportKind::UdpMulticast;
 	sessionConfig_.redundancy = config_.redundancy;
 	sessionConfig_.adaptiveRedundancy = config_.adaptiveRedundancy;
-	sessionConfig_.maxDelay = std::chrono::milliseconds(config_.maxDelayMs);
 	/* UDP and TCP carry checksums of their own, so v2 goes without its CRC. */
 	sessionConfig_.wireVersion = static_cast<uint8_t>(config_.wireVersion != 0 ? config_.wireVersion
 										 : secure_ ? proto::kVersion : proto::kVersion2);
 	sessionConfig_.wireCrc = false;
+	/*
+	 * The one knob: what --max-kbps leaves to choose (docs/operations.md,
+	 * "One knob"). A v1 SESSION cannot tell receivers of a hold, so v1
+	 * holds only when asked to.
+	 */
+	const LinkBudget budget = linkBudget(config_.maxKbps);
+	const int autoDelay = sessionConfig_.wireVersion == proto::kVersion2 ? budget.maxDelayMs : 0;
+	sessionConfig_.maxDelay = std::chrono::milliseconds(config_.maxDelayMs >= 0 ? config_.maxDelayMs : autoDelay);
+	sessionConfig_.keyframeShare = budget.keyframeShare;
 	/*
 	 * A unicast receiver that answers asks for SESSION when it needs it:
 	 * once one has, the repeats can be sparse. A multicast group may hold
@@ -245,7 +261,10 @@ int SenderDaemon::setUp()
 	}
 	FW_LOG(Net, info, "session {:08x} to {} ({}{})", sessionConfig_.sessionId, dest->toString(),
 	       secure_ ? "encrypted" : "plain",
-	       config_.maxKbps > 0 ? fmt::format(", {} kbit/s", config_.maxKbps) : std::string());
+	       config_.maxKbps > 0 ? fmt::format(", {} kbit/s, keyframes share datagrams for up to {} ms and take at most "
+						 "{:.0f}% beside the texture", config_.maxKbps, std::chrono::duration_cast<std::chrono::milliseconds>(sessionConfig_.maxDelay).count(),
+						 100 * sessionConfig_.keyframeShare)
+				   : std::string());
 	return kSenderExitOk;
 }
 
@@ -583,7 +602,23 @@ void SenderDaemon::lingerAfterEnd()
 	frameTimer_.expires_after(std::chrono::milliseconds(static_cast<int64_t>(config_.lingerSeconds * 1000)));
 	frameTimer_.async_wait([this](const std::error_code &ec) {
 		if (!ec)
-			finish("end of input");
+			finishWhenByeFits();
+	});
+}
+
+/* The end of the input can wait for the rate: the BYEs keep to --max-kbps too (at most a second). */
+void SenderDaemon::finishWhenByeFits()
+{
+	const proto::SessionTime t = now();
+	const proto::SessionTime at = session_->running() ? session_->byeReady(kByeCopies, t) : t;
+	if (at <= t || at - t > std::chrono::seconds(1)) {
+		finish("end of input");
+		return;
+	}
+	frameTimer_.expires_after(std::chrono::duration_cast<std::chrono::microseconds>(at - t) + std::chrono::milliseconds(1));
+	frameTimer_.async_wait([this](const std::error_code &ec) {
+		if (!ec)
+			finishWhenByeFits();
 	});
 }
 
@@ -595,9 +630,14 @@ void SenderDaemon::finish(const char *why)
 	       facesMissing_);
 	if (session_ && session_->running()) {
 		/* BYE three times, 20 ms apart: a lost BYE only delays a receiver's exit. */
-		auto bye = session_->stop(now());
-		sendAll(bye);
-		for (int i = 1; i <= 2; ++i) {
+		auto last = session_->stop(now(), proto::ByeReason::Normal, kByeCopies);
+		/* Keyframes still held go before it, once. */
+		std::vector<proto::Outgoing> bye;
+		for (auto &o : last)
+			if (o.type == proto::MessageType::Bye)
+				bye.push_back(o);
+		sendAll(std::move(last));
+		for (unsigned i = 1; i < kByeCopies; ++i) {
 			auto t = std::make_shared<asio::steady_timer>(io_, std::chrono::milliseconds(20 * i));
 			t->async_wait([this, t, bye](const std::error_code &) { sendAll(bye); });
 		}
@@ -611,6 +651,33 @@ void SenderDaemon::finish(const char *why)
 	t->async_wait([this, t](const std::error_code &) {
 		link_->close();
 	});
+}
+
+/* Where the link went over the interval: --max-kbps's split, UDP/IP headers included. */
+std::string SenderDaemon::formatLinkSplit(const proto::SenderStats::LinkSplit &now,
+					  const proto::SenderStats::LinkSplit &before, double seconds) const
+{
+	const auto kbps = [seconds](uint64_t a, uint64_t b) { return seconds > 0 ? double(a - b) * 8 / 1000 / seconds : 0.0; };
+	const auto &s = session_->stats();
+	return fmt::format("{:.2f} of {} kbit/s: keyframes {:.2f}, texture {:.2f}, model {:.2f}, repairs {:.2f}, control {:.2f}; "
+			   "busiest second so far {:.2f}; keyframes waited for their share {} times, {} dropped",
+			   kbps(now.total(), before.total()), config_.maxKbps, kbps(now.keyframes, before.keyframes),
+			   kbps(now.texture, before.texture), kbps(now.model, before.model),
+			   kbps(now.repairs, before.repairs), kbps(now.control, before.control),
+			   double(s.maxWindowBytes) * 8 / 1000, s.keyframesShareLimited, s.keyframesDropped);
+}
+
+nlohmann::json SenderDaemon::linkSplitJson() const
+{
+	const auto &s = session_->stats();
+	const auto &l = s.split;
+	return { { "max_kbps", config_.maxKbps },
+		 { "busiest_second_kbps", double(s.maxWindowBytes) * 8 / 1000 },
+		 { "max_delay_ms", std::chrono::duration_cast<std::chrono::milliseconds>(sessionConfig_.maxDelay).count() },
+		 { "keyframe_share", sessionConfig_.keyframeShare },
+		 { "keyframes_share_limited", s.keyframesShareLimited },
+		 { "bytes", { { "keyframes", l.keyframes }, { "texture", l.texture }, { "model", l.model },
+			      { "repairs", l.repairs }, { "control", l.control }, { "total", l.total() } } } };
 }
 
 void SenderDaemon::writeStats()
@@ -637,6 +704,7 @@ void SenderDaemon::writeStats()
 			    { "reported_loss", s.reportedLoss } };
 	j["max_kbps"] = config_.maxKbps;
 	j["max_window_bytes"] = s.maxWindowBytes;
+	j["link_split"] = linkSplitJson();
 	j["texture"] = { { "bytes", textureBytes_ }, { "width", textureSize_.width }, { "height", textureSize_.height },
 			 { "quality", textureQuality_ }, { "format", common::toString(textureCodec_) },
 			 { "layers", textureLayers_ }, { "first_layer_bytes", textureFirstLayer_ },
@@ -702,6 +770,9 @@ void SenderDaemon::scheduleStats()
 		       keyframes_ - lastKeyframes_, facesMissing_, s.repairsSent, s.repairsCapped, s.keyframesDropped,
 		       s.peers, s.handshakenPeers,
 		       live_ ? fmt::format("; camera frames dropped {}", live_->droppedFrames()) : std::string());
+		if (config_.maxKbps > 0)
+			FW_LOG(Net, info, "link: {}", formatLinkSplit(s.split, lastSplit_, secs));
+		lastSplit_ = s.split;
 		lastOut_ = s.sent;
 		lastIn_ = s.received;
 		lastFrames_ = frameIndex_;

@@ -464,6 +464,20 @@ TEST(Daemons, FourKbitLinkShowsACoarseTextureFirst)
 	EXPECT_LT(r.rxStats["texture_first_layer_ms"].get<double>(), 3000.0);
 	EXPECT_EQ(r.rxStats["frames"]["without_texture"].get<int>(), 0);
 	EXPECT_EQ(r.rxStats["frames"]["reconstructed"].get<int>(), r.rxStats["frames"]["rendered"].get<int>());
+	/*
+	 * The one knob (docs/operations.md): keyframes share datagrams for up
+	 * to 500 ms, the split adds up to what went, and every keyframe chosen
+	 * either arrived or was dropped to fit (none lost, none a reference).
+	 */
+	const json &split = tx["link_split"];
+	EXPECT_EQ(split["max_delay_ms"].get<int>(), 500) << split.dump();
+	EXPECT_LE(split["busiest_second_kbps"].get<double>(), 4.0);
+	EXPECT_EQ(split["bytes"]["total"].get<uint64_t>(), tx["sent"]["total"]["wire_bytes"].get<uint64_t>());
+	EXPECT_GT(split["bytes"]["texture"].get<uint64_t>(), 0u);
+	EXPECT_EQ(r.rxStats["keyframes"]["lost"].get<int>(), 0);
+	EXPECT_EQ(r.rxStats["keyframes"]["missing_reference"].get<int>(), 0);
+	EXPECT_EQ(r.rxStats["keyframes"]["received"].get<int>() + tx["keyframes_dropped"].get<int>(),
+		  tx["keyframes"].get<int>());
 }
 
 TEST(Daemons, SixteenKbitLinkTextureInSecondsKeyframesKeepFlowing)

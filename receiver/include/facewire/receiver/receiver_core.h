@@ -136,6 +136,8 @@ private:
 	CoreClock::time_point lastNow_;
 
 	uint64_t framesRendered_ = 0, framesInterpolated_ = 0, framesHeld_ = 0, framesNoTexture_ = 0;
+	/* Keyframes that came after their frame was played out (a sender held back by a thin link, or jitter). */
+	uint64_t keyframesLate_ = 0;
 	uint64_t sessions_ = 0, openErrors_ = 0, sinkErrors_ = 0, texturesRefused_ = 0;
 	uint64_t reconstructed_ = 0;
 	/* Frames up to the BYE's last that the drain's deadline left unshown. */

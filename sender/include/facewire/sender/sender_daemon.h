@@ -34,8 +34,12 @@ struct SenderDaemonConfig {
 	unsigned redundancy = 3;
 	/* Lower the redundancy to 2 while receivers report under 2% loss. */
 	bool adaptiveRedundancy = true;
-	/* A keyframe waits up to this long to share a datagram with the next (0: none; receivers add it to --jitter-ms). */
-	int maxDelayMs = 0;
+	/*
+	 * A keyframe waits up to this long to share a datagram with the next
+	 * (0: none; v2 receivers add it to their playout delay). -1: from
+	 * maxKbps (linkBudget).
+	 */
+	int maxDelayMs = -1;
 	/* Wire format 1 or 2; 0 = 2, or 1 in the secure mode (v2 sealing is not specified yet). */
 	int wireVersion = 0;
 	/*
