@@ -60,7 +60,9 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 		return unexpected(EncodeError::BadValue);
 	uint16_t fragmentSize = config_.fragmentSize;
 	if (fragmentSize == 0) {
-		fragmentSize = kMaxFragmentPayload;
+		/* Sealing grows each datagram: a sealed fragment stays within the 1200 bytes. */
+		const double most = double(kMaxFragmentPayload - std::min<std::size_t>(config_.sealGrowth, 512));
+		fragmentSize = static_cast<uint16_t>(most);
 		if (limited()) {
 			/*
 			 * An eighth of a second's budget: a fragment never holds keyframes
@@ -72,7 +74,7 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 			const double half = bytesPerSecond() / 2 - double(config_.ipHeaderSize + kOverhead + kFragmentHeaderSize +
 									   config_.sealGrowth);
 			const double floor = std::clamp<double>(half, 32, kMinAutoFragment);
-			fragmentSize = static_cast<uint16_t>(std::clamp<double>(eighth, floor, kMaxFragmentPayload));
+			fragmentSize = static_cast<uint16_t>(std::clamp<double>(eighth, floor, most));
 			/*
 			 * A layered texture's coarse layer in fragments of its own, as
 			 * near that size as divide it evenly: its last one carries
@@ -128,6 +130,10 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 	keyframesShareBlocked_ = false;
 	keyframeRetry_ = SessionTime{ INT64_MIN / 2 };
 	started_ = now;
+	keyframeShareRefilled_ = now;
+	keyframeTokens_ = keyframeShare() * bytesPerSecond();
+	keyframeShareRefilled_ = now;
+	keyframeTokens_ = keyframeShare() * bytesPerSecond();
 	sequence_ = config_.initialSequence;
 	datagramsSent_ = 0;
 	unicasts_.clear();
@@ -257,22 +263,61 @@ bool SenderSession::passWaiting() const
 
 /*
  * The stream's keyframes: the hard limit, and beside a pass their share of
- * it, so that the pass is not starved by a keyframe stream as fast as the
- * link (the backlog waits, goes in one datagram, and is thinned).
+ * the link, so that the pass is not starved by a keyframe stream as fast as
+ * the link (the backlog waits, goes in one datagram, and is thinned). The
+ * share is a bucket filled at keyframeShare() of the rate, one second deep;
+ * a datagram needs its size in it, or a full bucket if it is bigger (it then
+ * leaves a debt the next ones wait for): a keyframe larger than the share
+ * still goes, as often as the share allows.
  */
+bool SenderSession::shareApplies() const
+{
+	return limited() && keyframeShare() < 1 && passWaiting();
+}
+
+void SenderSession::refillKeyframeShare(SessionTime now)
+{
+	const double rate = keyframeShare() * bytesPerSecond();
+	const double dt = std::chrono::duration<double>(now - keyframeShareRefilled_).count();
+	if (dt > 0)
+		keyframeTokens_ = std::min(rate, keyframeTokens_ + dt * rate);
+	keyframeShareRefilled_ = std::max(keyframeShareRefilled_, now);
+}
+
 bool SenderSession::keyframeFits(std::size_t size, SessionTime now)
 {
 	if (!priorityFits(size, now))
 		return false;
-	/* One record alone whatever its size, when no other went this second: a keyframe bigger than the share still goes. */
-	if (!limited() || keyframeShare() >= 1 || !passWaiting() || (keyframeWindowSum_ == 0 && keyframeAlone_))
+	if (!shareApplies())
 		return true;
-	if (double(keyframeWindowSum_ + size) <= keyframeShare() * bytesPerSecond())
+	refillKeyframeShare(now);
+	if (keyframeTokens_ >= std::min(double(size), keyframeShare() * bytesPerSecond()))
 		return true;
 	if (!keyframesShareBlocked_)
 		stats_.keyframesShareLimited++;
 	keyframesShareBlocked_ = true;
 	return false;
+}
+
+/* The most a keyframe datagram can ever be given at once: the window, or beside a pass the share's full bucket. */
+double SenderSession::bestRoom() const
+{
+	if (!limited())
+		return std::numeric_limits<double>::infinity();
+	return shareApplies() ? keyframeShare() * bytesPerSecond() : bytesPerSecond();
+}
+
+/* When the share's bucket holds `size` (or is full, for a bigger datagram); now when it does or no share applies. */
+SessionTime SenderSession::keyframeShareReady(std::size_t size, SessionTime now) const
+{
+	if (!shareApplies())
+		return now;
+	const double rate = keyframeShare() * bytesPerSecond();
+	const double need = std::min(double(size), rate) - keyframeTokens_;
+	if (need <= 0)
+		return now;
+	return now + std::chrono::duration_cast<SessionTime>(std::chrono::duration<double>(need / rate)) +
+	       std::chrono::milliseconds(1);
 }
 
 /*
@@ -288,6 +333,9 @@ double SenderSession::keyframeShare() const
 	const double fragment = double(params_.fragmentSize + kOverhead + kFragmentHeaderSize + config_.sealGrowth +
 				       config_.ipHeaderSize);
 	const double control = double(kOverhead + kHeartbeatBodySize + config_.sealGrowth + config_.ipHeaderSize);
+	/* A fragment the window can never hold (a fragment size set by hand): the share would only hold keyframes back. */
+	if (fragment + control > bytesPerSecond())
+		return 1;
 	const double room = 1 - (fragment + control) / bytesPerSecond();
 	return std::clamp(std::min(config_.keyframeShare, room), kLeastKeyframeShare, 1.0);
 }
@@ -380,6 +428,7 @@ SenderSession::SendVerdict SenderSession::trySend(std::vector<Outgoing> &out, co
 	auto bytes = encodeDatagram(h, message, &directory_);
 	if (!bytes)
 		return SendVerdict::EncodeFailed;
+	lastTriedSize_ = bytes->size();
 	const std::size_t sealed = bytes->size() + (type == MessageType::Session ? config_.sessionSealGrowth : config_.sealGrowth);
 	const std::size_t wire = sealed + config_.ipHeaderSize;
 	if ((lane == Lane::Priority && !priorityFits(wire, now)) || (lane == Lane::Keyframe && !keyframeFits(wire, now)) ||
@@ -427,6 +476,8 @@ SenderSession::SendVerdict SenderSession::trySend(std::vector<Outgoing> &out, co
 	if (!h.shortForm())
 		lastLong_ = now;
 	charge(wire, type != MessageType::BaseTexture, lane == Lane::Keyframe, now);
+	if (lane == Lane::Keyframe && shareApplies())
+		keyframeTokens_ -= double(wire);
 	switch (type) {
 	case MessageType::Keyframe:
 		(to ? stats_.split.repairs : stats_.split.keyframes) += wire;
@@ -701,10 +752,13 @@ void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime no
 				     coded.rend());
 			KeyframeMessage m{ params_.pointCount, group };
 			m.records.insert(m.records.end(), redundant.begin(), redundant.end());
-			keyframeAlone_ = m.records.size() == 1;
+			lastTriedSize_ = 0;
 			v = trySend(out, Message{ m }, std::nullopt, lane, now);
-			keyframeAlone_ = false;
 			if (v != SendVerdict::EncodeFailed && v != SendVerdict::RateLimited)
+				break;
+			/* One that fits once the window and the share's bucket have room waits for it: fewer, fuller datagrams. */
+			if (v == SendVerdict::RateLimited &&
+			    double(lastTriedSize_ + config_.sealGrowth + config_.ipHeaderSize + stopReserve_) <= bestRoom())
 				break;
 			if (!redundant.empty())
 				redundant.pop_back();
@@ -718,19 +772,24 @@ void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime no
 			keyframes_.pop_front();
 			continue;
 		}
+		if (v == SendVerdict::RateLimited && limited() && lane != Lane::Unpaced &&
+		    double(lastTriedSize_ + config_.sealGrowth + config_.ipHeaderSize) > bytesPerSecond()) {
+			/* One record alone is more than the whole window (a link under ~1.7 kbit/s): it never can go. */
+			keyframes_.pop_front();
+			stats_.keyframesDropped++;
+			continue;
+		}
 		if (v != SendVerdict::Sent) {
 			if (v == SendVerdict::RateLimited && lane == Lane::Keyframe) {
-				keyframeRetry_ = now;
-				for (const auto &w : window_)
-					if (w.sent + kRateWindow > now) {
-						keyframeRetry_ = w.sent + kRateWindow;
-						break;
-					}
+				/* When both the window and the share's bucket hold the datagram last tried. */
+				const std::size_t tried = lastTriedSize_ + config_.sealGrowth + config_.ipHeaderSize;
+				keyframeRetry_ = std::max(windowReady(tried, now), keyframeShareReady(tried, now));
 				keyframeRetryPass_ = passWaiting();
 			}
 			return;
 		}
 		keyframesShareBlocked_ = false;
+		keyframeRetry_ = SessionTime{ INT64_MIN / 2 };
 		encoder_ = std::move(states[take - 1]);
 		const std::size_t size = out.back().bytes.size();
 		countParts(out.back().bytes, group);
@@ -902,21 +961,25 @@ void SenderSession::sendSequenceRepairs(std::vector<Outgoing> &out, SessionTime 
 	}
 }
 
-/* The window's bytes fall as entries expire: the first moment `copies` BYEs fit beside what is left. */
-SessionTime SenderSession::byeReady(unsigned copies, SessionTime now)
+/* The window's bytes fall as entries expire: the first moment `size` more fits beside what is left. */
+SessionTime SenderSession::windowReady(std::size_t size, SessionTime now)
 {
 	if (!limited())
 		return now;
-	const std::size_t bye = byeSize(copies);
-	std::size_t sum = windowBytes(now);
+	std::size_t sum = windowBytes(now) + stopReserve_;
 	SessionTime at = now;
 	for (const auto &w : window_) {
-		if (double(sum + bye) <= bytesPerSecond())
+		if (double(sum + size) <= bytesPerSecond())
 			break;
 		sum -= w.size;
 		at = w.sent + kRateWindow;
 	}
 	return at;
+}
+
+SessionTime SenderSession::byeReady(unsigned copies, SessionTime now)
+{
+	return windowReady(byeSize(copies), now);
 }
 
 std::vector<Outgoing> SenderSession::stop(SessionTime now, ByeReason reason, unsigned copies)

@@ -43,6 +43,8 @@ namespace transport = facewire::protocol::transport;
 
 /* BYE goes this many times, 20 ms apart. */
 constexpr unsigned kByeCopies = 3;
+/* The longest the end of the input waits for the window to hold them. */
+constexpr auto kByeWait = std::chrono::seconds(2);
 /* Longest the sender stays after its input to finish the texture's first pass. */
 constexpr auto kTextureFinishLimit = std::chrono::seconds(30);
 
@@ -79,6 +81,7 @@ private:
 	void newSessionIdentity();
 	void finish(const char *why);
 	void finishWhenByeFits();
+	std::optional<proto::SessionTime> byeWaitSince_;
 	void lingerAfterEnd();
 	/* The keyframe as it goes on the wire: the shape model's codes when receivers hold a model. */
 	proto::KeyframeRecord keyframeRecord(const Keyframe &k);
@@ -237,9 +240,13 @@ int SenderDaemon::setUp()
 		std::chrono::duration<double>(config_.textureRepeatSeconds));
 	sessionConfig_.maxKbps = config_.maxKbps;
 	sessionConfig_.ipHeaderSize = dest->isV6() ? transport::kUdpIpv6Overhead : transport::kUdpIpv4Overhead;
-	/* Sealing adds 12 bytes: keep every sealed fragment within the 1200-byte datagram. */
+	/*
+	 * Sealing adds 12 bytes: keep every sealed fragment within the 1200-byte
+	 * datagram. On a rated link the session sizes them from the rate (a
+	 * 1228-byte fragment would never fit a window under 9.8 kbit/s).
+	 */
 	if (secure_) {
-		sessionConfig_.fragmentSize = static_cast<uint16_t>(proto::kMaxSecureFragmentPayload);
+		sessionConfig_.fragmentSize = config_.maxKbps > 0 ? 0 : static_cast<uint16_t>(proto::kMaxSecureFragmentPayload);
 		/* The rate and the 3x budgets count sealed bytes, as they go on the wire. */
 		sessionConfig_.sealGrowth = proto::kSealGrowthSender;
 		sessionConfig_.sessionSealGrowth = proto::kSealGrowthSession;
@@ -261,10 +268,10 @@ int SenderDaemon::setUp()
 	}
 	FW_LOG(Net, info, "session {:08x} to {} ({}{})", sessionConfig_.sessionId, dest->toString(),
 	       secure_ ? "encrypted" : "plain",
-	       config_.maxKbps > 0 ? fmt::format(", {} kbit/s, keyframes share datagrams for up to {} ms and take at most "
-						 "{:.0f}% beside the texture", config_.maxKbps, std::chrono::duration_cast<std::chrono::milliseconds>(sessionConfig_.maxDelay).count(),
-						 100 * sessionConfig_.keyframeShare)
-				   : std::string());
+	       config_.maxKbps > 0
+		       ? fmt::format(", {} kbit/s, keyframes share datagrams for up to {} ms", config_.maxKbps,
+				     std::chrono::duration_cast<std::chrono::milliseconds>(sessionConfig_.maxDelay).count())
+		       : std::string());
 	return kSenderExitOk;
 }
 
@@ -441,6 +448,10 @@ void SenderDaemon::onFrameTick()
 		sendAll(session_->stop(now(), proto::ByeReason::Restart));
 		newSessionIdentity();
 		session_.emplace(sessionConfig_);
+		/* The new session counts from zero: the stats line's intervals too. */
+		lastOut_ = {};
+		lastIn_ = {};
+		lastSplit_ = {};
 	}
 
 	if (r.faceFound && !session_->running()) {
@@ -606,12 +617,18 @@ void SenderDaemon::lingerAfterEnd()
 	});
 }
 
-/* The end of the input can wait for the rate: the BYEs keep to --max-kbps too (at most a second). */
+/*
+ * The end of the input can wait for the rate: the BYEs keep to --max-kbps
+ * too. At most kByeWait: a link too thin for SESSION repeats and BYEs in one
+ * second would never have room.
+ */
 void SenderDaemon::finishWhenByeFits()
 {
 	const proto::SessionTime t = now();
+	if (!byeWaitSince_)
+		byeWaitSince_ = t;
 	const proto::SessionTime at = session_->running() ? session_->byeReady(kByeCopies, t) : t;
-	if (at <= t || at - t > std::chrono::seconds(1)) {
+	if (at <= t || at - *byeWaitSince_ > kByeWait) {
 		finish("end of input");
 		return;
 	}
@@ -674,7 +691,7 @@ nlohmann::json SenderDaemon::linkSplitJson() const
 	return { { "max_kbps", config_.maxKbps },
 		 { "busiest_second_kbps", double(s.maxWindowBytes) * 8 / 1000 },
 		 { "max_delay_ms", std::chrono::duration_cast<std::chrono::milliseconds>(sessionConfig_.maxDelay).count() },
-		 { "keyframe_share", sessionConfig_.keyframeShare },
+		 { "keyframe_share", session_->keyframeShare() },
 		 { "keyframes_share_limited", s.keyframesShareLimited },
 		 { "bytes", { { "keyframes", l.keyframes }, { "texture", l.texture }, { "model", l.model },
 			      { "repairs", l.repairs }, { "control", l.control }, { "total", l.total() } } } };

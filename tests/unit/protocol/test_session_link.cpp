@@ -114,6 +114,7 @@ struct Link {
 				newestSent = d->header.sequence;
 				if (!o.to && std::holds_alternative<KeyframeMessage>(d->message)) {
 					keyframeSequences.push_back(d->header.sequence);
+					keyframeLog.emplace_back(now, o.bytes.size() + kUdpIpv4HeaderSize);
 					/* The records it is the first to carry (a backlog shares a datagram). */
 					auto &fresh = newFrames[d->header.sequence];
 					for (const CodedKeyframe &c : std::get<KeyframeMessage>(d->message).records)
@@ -211,6 +212,7 @@ struct Link {
 	std::vector<uint32_t> keyframeSequences;	/* the stream's KEYFRAME datagrams (short ones: their low 16 bits) */
 	std::map<uint32_t, std::vector<uint32_t>> newFrames;	/* by those sequences: the frames each carried first */
 	std::set<uint32_t> carried;
+	std::vector<std::pair<SessionTime, std::size_t>> keyframeLog;	/* the stream's KEYFRAME datagrams: when, wire bytes */
 	PeerId receiverId = kReceiver;	/* its address, as the sender knows it */
 };
 
@@ -1570,6 +1572,7 @@ namespace {
 struct ShareRun {
 	std::optional<SessionTime> textureTime;
 	std::size_t received = 0, wrong = 0, keyframeDatagrams = 0, maxWindow = 0;
+	double longestGap = 0, share = 0, passSeconds = 0, keyframeBytesDuringPass = 0;
 	uint64_t dropped = 0, shareLimited = 0, missingReference = 0, splitTotal = 0, sentTotal = 0;
 	int wakeupsNotAhead = 0;
 };
@@ -1582,6 +1585,8 @@ ShareRun runShare(double share)
 	sc.redundancy = 1;
 	sc.keyframeShare = share;
 	sc.sessionRepeatHandshaken = 30s;
+	/* As the daemon holds them at 4 kbit/s (sender::linkBudget). */
+	sc.maxDelay = 500ms;
 	const auto tex = makeTexture(2000, 21);
 	Link link(sc, {}, {}, {}, 17);
 	EXPECT_TRUE(link.sender.start(baseParams(), tex, 0us).ok());
@@ -1589,12 +1594,22 @@ ShareRun runShare(double share)
 	/* Ten keyframes a second, each alone ~110 bytes on the wire: ~8.8 kbit/s. */
 	link.periodMs = 100;
 	link.run(0us, 30s);
-	/* The end of the input waits for room for its three BYEs: they keep to the rate too. */
-	const SessionTime bye = link.sender.byeReady(3, 30s);
-	EXPECT_GE(bye, 30s);
-	EXPECT_LE(bye, 31s);
-	EXPECT_FALSE(link.sender.stop(bye, ByeReason::Normal, 3).empty());
+	/* The end of the input waits for room for its three BYEs: they keep to the rate too (maxWindow below). */
+	EXPECT_FALSE(link.sender.stop(link.sender.byeReady(3, 30s), ByeReason::Normal, 3).empty());
 	ShareRun r;
+	r.share = link.sender.keyframeShare();
+	if (link.receiver.stats().textureTime) {
+		r.passSeconds = std::chrono::duration<double>(*link.receiver.stats().textureTime).count();
+		for (const auto &[t, size] : link.keyframeLog)
+			if (t < *link.receiver.stats().textureTime - 10ms)
+				r.keyframeBytesDuringPass += double(size);
+	}
+	/* Thinned, not stopped: the longest stretch of frames without a keyframe, in seconds of the clip. */
+	uint32_t previous = 0;
+	for (const auto &[frame, rec] : link.records) {
+		r.longestGap = std::max(r.longestGap, (frame - previous) / 30.0);
+		previous = frame;
+	}
 	r.textureTime = link.receiver.stats().textureTime;
 	for (const auto &[frame, rec] : link.records) {
 		r.received++;
@@ -1621,7 +1636,8 @@ TEST(SessionLinkV2, AKeyframeStreamFasterThanTheLinkLeavesTheTextureItsShare)
 	EXPECT_FALSE(greedy.textureTime.has_value());
 	ASSERT_TRUE(shared.textureTime.has_value());
 	EXPECT_LT(*shared.textureTime, 25s);
-	EXPECT_GT(shared.shareLimited, 0u);
+	/* While the texture came, the keyframes kept to their share (a full bucket to start, and one datagram's debt). */
+	EXPECT_LE(shared.keyframeBytesDuringPass, shared.share * 500 * shared.passSeconds + 2 * 500 * shared.share + 300);
 	for (const ShareRun *r : { &shared, &greedy }) {
 		EXPECT_LE(r->maxWindow, 500u);
 		/* Dropped to fit, never a reference: what arrives is what was pushed. */
@@ -1633,6 +1649,8 @@ TEST(SessionLinkV2, AKeyframeStreamFasterThanTheLinkLeavesTheTextureItsShare)
 		EXPECT_EQ(r->splitTotal, r->sentTotal);
 		EXPECT_EQ(r->wakeupsNotAhead, 0);
 	}
+	/* A keyframe at least every 2 s beside the texture (3 frames apart when all go). */
+	EXPECT_LT(shared.longestGap, 2.0);
 	RecordProperty("texture_ms", static_cast<int>(shared.textureTime->count() / 1000));
 	RecordProperty("keyframes_received", static_cast<int>(shared.received));
 	RecordProperty("keyframes_dropped", static_cast<int>(shared.dropped));
@@ -1640,12 +1658,19 @@ TEST(SessionLinkV2, AKeyframeStreamFasterThanTheLinkLeavesTheTextureItsShare)
 
 TEST(SessionLink, AFullQueueDropsTheKeyframeTheReceiverMissesLeast)
 {
-	/* Frames 0..27 on one straight line, but frame 3 far off it (a blink, say). */
+	/*
+	 * Frames 0..27 on one straight line but frame 21 far off it (a blink,
+	 * say), all pushed at once into a queue of 4. Dropping the oldest that
+	 * may go would keep 0, 21, 24, 27; dropping the second newest 0, 3, 6,
+	 * 27 (the blink lost). Dropping the one nearest its neighbours' line
+	 * loses nothing the receiver's interpolation cannot redo until the
+	 * blink, then the frame halfway down from it: 0, 18, 21, 27.
+	 */
 	const auto record = [](uint32_t frame) {
 		KeyframeRecord r;
 		r.frame = frame;
 		for (int i = 0; i < 70; i++) {
-			r.coords.push_back(300 + 4 * i + 2 * int32_t(frame) + (frame == 3 ? 40 : 0));
+			r.coords.push_back(300 + 4 * i + 2 * int32_t(frame) + (frame == 21 ? 40 : 0));
 			r.coords.push_back(300 + 3 * (i % 17) + int32_t(frame));
 		}
 		return r;
@@ -1656,17 +1681,59 @@ TEST(SessionLink, AFullQueueDropsTheKeyframeTheReceiverMissesLeast)
 	sc.keyframeQueue = 4;
 	Link link(sc, {}, {}, {}, 23);
 	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(300, 5), 0us).ok());
-	/* All at once: the first seconds of the link hold the SESSION and a few of them. */
 	for (uint32_t f = 0; f < 30; f += 3) {
 		link.pushed[f] = record(f);
 		ASSERT_TRUE(link.sender.pushKeyframe(link.pushed[f], 0us).ok());
 	}
 	link.run(0us, 15s, false);
 	EXPECT_EQ(link.sender.stats().keyframesDropped, 6u);
+	std::vector<uint32_t> got;
+	for (const auto &[frame, rec] : link.records) {
+		got.push_back(frame);
+		EXPECT_EQ(rec, link.pushed.at(frame));
+	}
+	EXPECT_EQ(got, (std::vector<uint32_t>{ 0, 18, 21, 27 }));
+	EXPECT_EQ(link.receiver.stats().missingReference, 0u);
+}
+
+/*
+ * 2 kbit/s: the keyframes' share is a quarter of the 250-byte window, 62
+ * bytes, less than an intra record (the first, and every 32nd: about 230
+ * bytes on the wire). Each goes when the share's bucket is full, leaving a
+ * debt the next ones wait for, and the texture gets the rest.
+ */
+TEST(SessionLink, AKeyframeBiggerThanTheShareGoesAsOftenAsTheShareAllows)
+{
+	SenderConfig sc = senderConfig(0x2b17);
+	sc.maxKbps = 2;
+	sc.redundancy = 1;
+	sc.sessionRepeatHandshaken = 30s;
+	const auto tex = makeTexture(800, 31);
+	Link link(sc, {}, {}, {}, 29);
+	ASSERT_TRUE(link.sender.start(baseParams(), tex, 0us).ok());
+	link.sender.setDestination(link.receiverId);
+	EXPECT_DOUBLE_EQ(link.sender.keyframeShare(), 0.25);
+	link.run(0us, 40s);
+	ASSERT_TRUE(link.receiver.stats().textureTime.has_value());
+	const auto &s = link.sender.stats();
+	EXPECT_LE(s.maxWindowBytes, 250u);
+	/* While the texture came, at most the share (a full bucket to start, and one record's debt). */
+	const double passSeconds = std::chrono::duration<double>(*link.receiver.stats().textureTime).count();
+	std::size_t during = 0, records = 0;
+	for (const auto &[t, size] : link.keyframeLog)
+		if (t < *link.receiver.stats().textureTime - 10ms) {
+			during += size;
+			records++;
+		}
+	EXPECT_GT(records, 2u);
+	EXPECT_LE(double(during), 0.25 * 250 * passSeconds + 2 * 250);
+	/* The first record and, past the 33rd sent, a periodic intra one went. */
 	EXPECT_TRUE(link.records.count(0));
-	EXPECT_TRUE(link.records.count(3)) << "the keyframe off the line is kept";
-	EXPECT_TRUE(link.records.count(27)) << "the newest is kept";
+	EXPECT_GT(s.keyframesSent, 40u);
+	EXPECT_GT(s.keyframesDropped, 0u);
+	EXPECT_EQ(link.receiver.stats().missingReference, 0u);
 	for (const auto &[frame, rec] : link.records)
 		EXPECT_EQ(rec, link.pushed.at(frame));
-	EXPECT_EQ(link.receiver.stats().missingReference, 0u);
+	RecordProperty("texture_ms", static_cast<int>(passSeconds * 1000));
+	RecordProperty("keyframes_received", static_cast<int>(link.records.size()));
 }

@@ -304,6 +304,13 @@ public:
 	/* maxDatagrams were sent: nothing more goes out; start a new session (new id). */
 	bool exhausted() const { return datagramsSent_ >= config_.maxDatagrams; }
 	const SessionParams &params() const { return params_; }
+	/*
+	 * The part of the window keyframes may take beside a pass, as applied:
+	 * config().keyframeShare, lowered so the rest holds a fragment and a
+	 * HEARTBEAT, at least a quarter; 1 when unlimited (or a fragment can
+	 * never fit). Known once start() chose the fragment size.
+	 */
+	double keyframeShare() const;
 
 private:
 	struct Peer {
@@ -352,7 +359,11 @@ private:
 	std::size_t windowBytes(SessionTime now);
 	bool priorityFits(std::size_t size, SessionTime now);
 	bool keyframeFits(std::size_t size, SessionTime now);
-	double keyframeShare() const;
+	bool shareApplies() const;
+	void refillKeyframeShare(SessionTime now);
+	SessionTime keyframeShareReady(std::size_t size, SessionTime now) const;
+	SessionTime windowReady(std::size_t size, SessionTime now);
+	double bestRoom() const;
 	/* A texture or model pass, or a repair of them, waits for the link: keyframes keep to their share. */
 	bool passWaiting() const;
 	/* The queued keyframe to drop on overflow (see keyframeQueue). */
@@ -462,7 +473,10 @@ private:
 	{
 		return (kOverhead + kByeBodySize + config_.sealGrowth + config_.ipHeaderSize) * copies;
 	}
-	bool keyframeAlone_ = false;	/* the datagram being tried holds one record, no redundancy */
+	std::size_t lastTriedSize_ = 0;	/* the last datagram trySend encoded, before sealing */
+	/* The keyframes' share beside a pass: a bucket at keyframeShare() of the rate (keyframeFits). */
+	double keyframeTokens_ = 0;
+	SessionTime keyframeShareRefilled_{ 0 };
 	/* Keyframes found no room even alone: not tried again before this, unless a pass began or ended. */
 	SessionTime keyframeRetry_{ INT64_MIN / 2 };
 	bool keyframeRetryPass_ = false;
