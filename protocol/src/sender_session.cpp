@@ -33,6 +33,12 @@ constexpr std::size_t kAssumedRecordSize = 100;
 /* The least of the window keyframes keep beside a pass, however thin the link (SenderSession::keyframeShare). */
 constexpr double kLeastKeyframeShare = 0.25;
 /*
+ * What SESSION repeats, HEARTBEATs and clock reports take of a second on a
+ * thin link once a receiver answers (about 0.2 kbit/s): the room a texture
+ * fragment leaves them beside the keyframes' share.
+ */
+constexpr std::size_t kControlSlack = 25;
+/*
  * Smallest automatic fragment: below this, headers dominate (41 bytes of
  * UDP/IP, v2 header and fragment header each; at 64 bytes they were 39% of
  * a 4 kbit/s texture on the wire).
@@ -70,10 +76,17 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 			 * one-second window more closely (at 16 kbit/s: 207 bytes).
 			 */
 			const double eighth = bytesPerSecond() / 8 - double(config_.ipHeaderSize + kOverhead + kFragmentHeaderSize);
-			/* The floor, but at most half the window on the wire: below 4 kbit/s a fragment must leave keyframes room. */
-			const double half = bytesPerSecond() / 2 - double(config_.ipHeaderSize + kOverhead + kFragmentHeaderSize +
-									   config_.sealGrowth);
-			const double floor = std::clamp<double>(half, 32, kMinAutoFragment);
+			/*
+			 * The floor, but never more on the wire than the window keeps
+			 * from keyframes beside a pass (or half of it), less the control
+			 * messages' slack: on a thin link a fragment is a large part of a
+			 * second (176 bytes at 4 kbit/s, 51 at 2).
+			 */
+			const double rest = (config_.keyframeShare < 1 ? 1 - config_.keyframeShare : 0.5) * bytesPerSecond() -
+					    double(kControlSlack);
+			const double floor = std::clamp<double>(
+				rest - double(config_.ipHeaderSize + kOverhead + kFragmentHeaderSize + config_.sealGrowth), 32,
+				kMinAutoFragment);
 			fragmentSize = static_cast<uint16_t>(std::clamp<double>(eighth, floor, most));
 			/*
 			 * A layered texture's coarse layer in fragments of its own, as
@@ -129,6 +142,7 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 	keyframeWindowSum_ = 0;
 	keyframesShareBlocked_ = false;
 	keyframeRetry_ = SessionTime{ INT64_MIN / 2 };
+	keyframeWaiting_ = 0;
 	started_ = now;
 	keyframeShareRefilled_ = now;
 	keyframeTokens_ = keyframeShare() * bytesPerSecond();
@@ -322,9 +336,9 @@ SessionTime SenderSession::keyframeShareReady(std::size_t size, SessionTime now)
 
 /*
  * keyframeShare, but never so much that the rest of the window cannot hold
- * one texture fragment beside a control message: on a thin link a
- * fragment is a large part of a second (248 of 500 bytes at 4 kbit/s), and
- * a quarter of the window would never fit one. A quarter at the least.
+ * one texture fragment and the control messages' slack: the automatic
+ * fragment is sized to fit, a larger one set by hand lowers the share (a
+ * quarter at the least).
  */
 double SenderSession::keyframeShare() const
 {
@@ -332,7 +346,7 @@ double SenderSession::keyframeShare() const
 		return 1;
 	const double fragment = double(params_.fragmentSize + kOverhead + kFragmentHeaderSize + config_.sealGrowth +
 				       config_.ipHeaderSize);
-	const double control = double(kOverhead + kHeartbeatBodySize + config_.sealGrowth + config_.ipHeaderSize);
+	const double control = double(kControlSlack);
 	/* A fragment the window can never hold (a fragment size set by hand): the share would only hold keyframes back. */
 	if (fragment + control > bytesPerSecond())
 		return 1;
@@ -377,7 +391,13 @@ bool SenderSession::textureFits(std::size_t size, SessionTime now)
 	if (keyframeShare() < 1)
 		reserve = std::min(reserve, double(priorityWindowSum_ - keyframeWindowSum_) / std::max(seen, 0.05) +
 						    keyframeShare() * bytesPerSecond());
-	return tokens_ >= double(size) && double(total + size) <= bytesPerSecond() &&
+	/*
+	 * A keyframe datagram that waits for room only (its share allows it):
+	 * the texture does not take that room first, or small fragments keep
+	 * filling every gap a larger datagram would need.
+	 */
+	const std::size_t waiting = keyframeWaiting_ && !keyframes_.empty() && keyframeShareReady(keyframeWaiting_, now) <= now ? keyframeWaiting_ : 0;
+	return tokens_ >= double(size) && double(total + size + waiting) <= bytesPerSecond() &&
 	       texture + double(size) + reserve <= bytesPerSecond();
 }
 
@@ -784,12 +804,14 @@ void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime no
 				/* When both the window and the share's bucket hold the datagram last tried. */
 				const std::size_t tried = lastTriedSize_ + config_.sealGrowth + config_.ipHeaderSize;
 				keyframeRetry_ = std::max(windowReady(tried, now), keyframeShareReady(tried, now));
+				keyframeWaiting_ = tried;
 				keyframeRetryPass_ = passWaiting();
 			}
 			return;
 		}
 		keyframesShareBlocked_ = false;
 		keyframeRetry_ = SessionTime{ INT64_MIN / 2 };
+		keyframeWaiting_ = 0;
 		encoder_ = std::move(states[take - 1]);
 		const std::size_t size = out.back().bytes.size();
 		countParts(out.back().bytes, group);

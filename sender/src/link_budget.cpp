@@ -15,7 +15,15 @@ LinkBudget linkBudget(double maxKbps)
 	 * 500 ms brings it to 2.6-3.7, 250 ms to about the middle.
 	 */
 	b.maxDelayMs = maxKbps < 8 ? 500 : maxKbps < 12 ? 250 : 0;
-	b.keyframeShare = 0.75;
+	/*
+	 * Beside the texture's pass: half the link where the keyframes cannot
+	 * all fit anyway (a third of them at a quarter, with seconds of
+	 * latency, on the shared clips at 4 kbit/s; the coarse layer is shown
+	 * after a second either way), three quarters above.
+	 */
+	b.keyframeShare = maxKbps < 12 ? 0.5 : 0.75;
+	/* A short queue where it fills: what waits is late, the least missed of it is dropped. */
+	b.keyframeQueue = maxKbps < 12 ? 4 : 8;
 	return b;
 }
 

@@ -229,6 +229,7 @@ int SenderDaemon::setUp()
 	const int autoDelay = sessionConfig_.wireVersion == proto::kVersion2 ? budget.maxDelayMs : 0;
 	sessionConfig_.maxDelay = std::chrono::milliseconds(config_.maxDelayMs >= 0 ? config_.maxDelayMs : autoDelay);
 	sessionConfig_.keyframeShare = budget.keyframeShare;
+	sessionConfig_.keyframeQueue = budget.keyframeQueue;
 	/*
 	 * A unicast receiver that answers asks for SESSION when it needs it:
 	 * once one has, the repeats can be sparse. A multicast group may hold

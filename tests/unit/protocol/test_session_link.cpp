@@ -1518,6 +1518,7 @@ TEST(SessionLinkV2, TheCoarseLayerArrivesFirstOnAThinLink)
 	SenderConfig sc = senderConfig(0xc0a5e);
 	sc.wireVersion = kVersion2;
 	sc.maxKbps = 4;
+	sc.keyframeShare = 0.5; /* as the daemon's below 12 kbit/s (sender::linkBudget) */
 	sc.redundancy = 1;
 	sc.sessionRepeatHandshaken = 30s; /* as the daemon's to a unicast destination */
 	const auto tex = makeTexture(4000, 9);
@@ -1631,7 +1632,7 @@ ShareRun runShare(double share)
 
 TEST(SessionLinkV2, AKeyframeStreamFasterThanTheLinkLeavesTheTextureItsShare)
 {
-	const ShareRun shared = runShare(0.75), greedy = runShare(1.0);
+	const ShareRun shared = runShare(0.5), greedy = runShare(1.0);
 	/* Keyframes that take what they need leave the texture nothing it can use in 30 s. */
 	EXPECT_FALSE(greedy.textureTime.has_value());
 	ASSERT_TRUE(shared.textureTime.has_value());
@@ -1697,9 +1698,9 @@ TEST(SessionLink, AFullQueueDropsTheKeyframeTheReceiverMissesLeast)
 }
 
 /*
- * 2 kbit/s: the keyframes' share is a quarter of the 250-byte window, 62
- * bytes, less than an intra record (the first, and every 32nd: about 230
- * bytes on the wire). Each goes when the share's bucket is full, leaving a
+ * 2 kbit/s: the keyframes' share is half the 250-byte window, 125 bytes,
+ * less than an intra record (the first, and every 32nd: about 230 bytes on
+ * the wire). Each goes when the share's bucket is full, leaving a
  * debt the next ones wait for, and the texture gets the rest.
  */
 TEST(SessionLink, AKeyframeBiggerThanTheShareGoesAsOftenAsTheShareAllows)
@@ -1707,12 +1708,15 @@ TEST(SessionLink, AKeyframeBiggerThanTheShareGoesAsOftenAsTheShareAllows)
 	SenderConfig sc = senderConfig(0x2b17);
 	sc.maxKbps = 2;
 	sc.redundancy = 1;
+	sc.keyframeShare = 0.5; /* as the daemon's below 12 kbit/s (sender::linkBudget) */
 	sc.sessionRepeatHandshaken = 30s;
 	const auto tex = makeTexture(800, 31);
 	Link link(sc, {}, {}, {}, 29);
 	ASSERT_TRUE(link.sender.start(baseParams(), tex, 0us).ok());
 	link.sender.setDestination(link.receiverId);
-	EXPECT_DOUBLE_EQ(link.sender.keyframeShare(), 0.25);
+	/* The automatic fragment (51 bytes) fits the other half beside the control messages' slack. */
+	EXPECT_EQ(link.sender.params().fragmentSize, 51u);
+	EXPECT_DOUBLE_EQ(link.sender.keyframeShare(), 0.5);
 	link.run(0us, 40s);
 	ASSERT_TRUE(link.receiver.stats().textureTime.has_value());
 	const auto &s = link.sender.stats();
@@ -1726,7 +1730,7 @@ TEST(SessionLink, AKeyframeBiggerThanTheShareGoesAsOftenAsTheShareAllows)
 			records++;
 		}
 	EXPECT_GT(records, 2u);
-	EXPECT_LE(double(during), 0.25 * 250 * passSeconds + 2 * 250);
+	EXPECT_LE(double(during), 0.5 * 250 * passSeconds + 2 * 250);
 	/* The first record and, past the 33rd sent, a periodic intra one went. */
 	EXPECT_TRUE(link.records.count(0));
 	EXPECT_GT(s.keyframesSent, 40u);

@@ -480,6 +480,8 @@ private:
 	/* Keyframes found no room even alone: not tried again before this, unless a pass began or ended. */
 	SessionTime keyframeRetry_{ INT64_MIN / 2 };
 	bool keyframeRetryPass_ = false;
+	/* Wire bytes of the keyframe datagram that found no room (0: none waits): the texture leaves it that room. */
+	std::size_t keyframeWaiting_ = 0;
 	void sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime now, Lane lane);
 
 	SessionTime nextSession_{ 0 };

@@ -16,6 +16,8 @@ struct LinkBudget {
 	int maxDelayMs = 0;
 	/* The most of the link keyframes take while a texture or model pass waits. */
 	double keyframeShare = 1.0;
+	/* Keyframes waiting for the rate, beyond which the least missed is dropped: the longest they wait. */
+	unsigned keyframeQueue = 8;
 };
 
 /* 0: unlimited (no sharing, no share). */
