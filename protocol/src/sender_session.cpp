@@ -562,7 +562,10 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		nextSession_ = now + (answered ? config_.sessionRepeatHandshaken : config_.sessionRepeat);
 	}
 
-	if (keyframesDue(now) && (!coarseFirst || stats_.keyframesSent == 0))
+	/* Behind a coarse layer only the session's first record goes (the base frame's, which maps it), alone and at once. */
+	if (coarseFirst && stats_.keyframesSent == 0 && !keyframes_.empty())
+		sendHeldKeyframes(out, now, Lane::Keyframe, 1);
+	else if (keyframesDue(now) && !coarseFirst)
 		sendHeldKeyframes(out, now, Lane::Keyframe);
 
 	/* Keyframes a peer lost: behind the stream's new ones, ahead of everything else. */
@@ -720,7 +723,7 @@ bool SenderSession::keyframesDue(SessionTime now) const
  * the datagrams before it while they fit (records and size): what one lost
  * datagram held arrives with the next.
  */
-void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime now, Lane lane)
+void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime now, Lane lane, std::size_t most)
 {
 	/*
 	 * Refused by the window, or by the share beside a pass, even one record
@@ -730,7 +733,7 @@ void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime no
 	 */
 	if (lane == Lane::Keyframe && now < keyframeRetry_ && passWaiting() == keyframeRetryPass_)
 		return;
-	while (!keyframes_.empty()) {
+	while (!keyframes_.empty() && most > 0) {
 		/*
 		 * Coded now, oldest first, each predicted from the one before it:
 		 * states[i] is the encoder after the oldest i + 1, kept when those
@@ -739,7 +742,7 @@ void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime no
 		KeyframeEncoder encoder = encoder_;
 		std::vector<KeyframeEncoder> states;
 		std::vector<CodedKeyframe> coded;
-		for (std::size_t i = 0; i < std::min<std::size_t>(keyframes_.size(), kMaxRecords); i++) {
+		for (std::size_t i = 0; i < std::min<std::size_t>({ keyframes_.size(), kMaxRecords, most }); i++) {
 			auto m = encoder.encode(keyframes_[i].record);
 			if (!m)
 				break;
@@ -822,6 +825,7 @@ void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime no
 		sentGroups_.push_front(std::move(group));
 		while (sentGroups_.size() > kMaxRecords)
 			sentGroups_.pop_back();
+		most -= std::min(most, take);
 		for (std::size_t i = 0; i < take; i++) {
 			stats_.maxKeyframeDelay = std::max(stats_.maxKeyframeDelay, now - keyframes_.front().pushed);
 			stats_.keyframesSent++;

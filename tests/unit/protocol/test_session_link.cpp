@@ -1741,3 +1741,74 @@ TEST(SessionLink, AKeyframeBiggerThanTheShareGoesAsOftenAsTheShareAllows)
 	RecordProperty("texture_ms", static_cast<int>(passSeconds * 1000));
 	RecordProperty("keyframes_received", static_cast<int>(link.records.size()));
 }
+
+/*
+ * Sealed datagrams grow by 12 bytes: the automatic fragment is sized from
+ * the rate with that counted, never the 1167 bytes of an unrated secure
+ * session (1228 on the wire would never fit a 4 kbit/s window).
+ */
+TEST(SessionLink, SealedFragmentsAreSizedFromTheRate)
+{
+	for (const double kbps : { 2.0, 4.0, 16.0, 0.0 }) {
+		SenderConfig sc = senderConfig(0x5ea1);
+		sc.maxKbps = kbps;
+		sc.keyframeShare = kbps < 12 ? 0.5 : 0.75;
+		sc.sealGrowth = 12;
+		sc.sessionSealGrowth = 28;
+		SenderSession s(sc);
+		ASSERT_TRUE(s.start(baseParams(), makeTexture(3000, 7), 0us).ok()) << kbps;
+		const std::size_t fragment = s.params().fragmentSize;
+		EXPECT_LE(fragment + kOverhead + kFragmentHeaderSize + 12, kMaxDatagramSize) << kbps;
+		if (kbps > 0) {
+			const double window = kbps * 1000 / 8;
+			EXPECT_LE(double(fragment + kOverhead + kFragmentHeaderSize + 12 + kUdpIpv4HeaderSize),
+				  (1 - sc.keyframeShare) * window) << kbps;
+			EXPECT_DOUBLE_EQ(s.keyframeShare(), sc.keyframeShare) << kbps;
+		}
+	}
+}
+
+/*
+ * A minute at 4 kbit/s as the daemon sets it up (sender::linkBudget: half
+ * the link beside the texture, a 4-deep queue, keyframes held 500 ms; a
+ * layered texture; the destination answers): the whole texture comes well
+ * within the call, every keyframe that went arrives, and the link is never
+ * exceeded.
+ */
+TEST(SessionLinkV2, AMinuteAtFourKbitCarriesTheTextureAndTheKeyframes)
+{
+	SenderConfig sc = senderConfig(0x60c4);
+	sc.wireVersion = kVersion2;
+	sc.maxKbps = 4;
+	sc.keyframeShare = 0.5;
+	sc.keyframeQueue = 4;
+	sc.maxDelay = 500ms;
+	sc.sessionRepeatHandshaken = 30s;
+	const auto tex = makeTexture(3900, 61);
+	SessionParams p = baseParams();
+	p.textureLayers = 2;
+	p.layerEnd[0] = 490;
+	p.layerCrc[0] = crc32c(std::span<const uint8_t>(tex).first(490));
+	Link link(sc, {}, {}, {}, 67);
+	ASSERT_TRUE(link.sender.start(p, tex, 0us).ok());
+	link.sender.setDestination(link.receiverId);
+	link.sender.setCaptureClock(0, 1'700'000'000'000'000ull);
+	link.periodMs = 140; /* about the paper's rate on the shared clips: 7 a second */
+	link.run(0us, 60s);
+	const auto &s = link.sender.stats();
+	const auto &r = link.receiver.stats();
+	ASSERT_TRUE(r.textureTime.has_value());
+	EXPECT_LT(*r.textureTime, 40s);
+	ASSERT_EQ(link.layers.size(), 2u);
+	EXPECT_LT(link.layers[0].elapsed, 1500ms);
+	EXPECT_LE(s.maxWindowBytes, 500u);
+	EXPECT_EQ(r.keyframesLost, 0u);
+	EXPECT_EQ(r.missingReference, 0u);
+	/* Thinned beside the texture, whole after it: over the minute more than a third of them arrive, bit-exact. */
+	EXPECT_GT(link.records.size() * 3, link.pushed.size());
+	for (const auto &[frame, rec] : link.records)
+		EXPECT_EQ(rec, link.pushed.at(frame));
+	RecordProperty("texture_ms", static_cast<int>(r.textureTime->count() / 1000));
+	RecordProperty("keyframes_received", static_cast<int>(link.records.size()));
+	RecordProperty("keyframes_pushed", static_cast<int>(link.pushed.size()));
+}

@@ -482,7 +482,8 @@ private:
 	bool keyframeRetryPass_ = false;
 	/* Wire bytes of the keyframe datagram that found no room (0: none waits): the texture leaves it that room. */
 	std::size_t keyframeWaiting_ = 0;
-	void sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime now, Lane lane);
+	/* At most `most` records of the queue's front. */
+	void sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime now, Lane lane, std::size_t most = SIZE_MAX);
 
 	SessionTime nextSession_{ 0 };
 	SessionTime lastSession_{ INT64_MIN / 2 };
