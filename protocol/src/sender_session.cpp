@@ -289,23 +289,29 @@ bool SenderSession::shareApplies() const
 	return limited() && keyframeShare() < 1 && passWaiting();
 }
 
-void SenderSession::refillKeyframeShare(SessionTime now)
+/* The bucket fills with time whether or not anything tries it (found measuring: a debt never repaid while the window was full). */
+double SenderSession::keyframeTokensAt(SessionTime now) const
 {
 	const double rate = keyframeShare() * bytesPerSecond();
 	const double dt = std::chrono::duration<double>(now - keyframeShareRefilled_).count();
-	if (dt > 0)
-		keyframeTokens_ = std::min(rate, keyframeTokens_ + dt * rate);
+	return dt > 0 ? std::min(rate, keyframeTokens_ + dt * rate) : keyframeTokens_;
+}
+
+void SenderSession::refillKeyframeShare(SessionTime now)
+{
+	keyframeTokens_ = keyframeTokensAt(now);
 	keyframeShareRefilled_ = std::max(keyframeShareRefilled_, now);
 }
 
 bool SenderSession::keyframeFits(std::size_t size, SessionTime now)
 {
+	if (!shareApplies())
+		return priorityFits(size, now);
+	refillKeyframeShare(now);
+	const bool share = keyframeTokens_ >= std::min(double(size), keyframeShare() * bytesPerSecond());
 	if (!priorityFits(size, now))
 		return false;
-	if (!shareApplies())
-		return true;
-	refillKeyframeShare(now);
-	if (keyframeTokens_ >= std::min(double(size), keyframeShare() * bytesPerSecond()))
+	if (share)
 		return true;
 	if (!keyframesShareBlocked_)
 		stats_.keyframesShareLimited++;
@@ -327,7 +333,7 @@ SessionTime SenderSession::keyframeShareReady(std::size_t size, SessionTime now)
 	if (!shareApplies())
 		return now;
 	const double rate = keyframeShare() * bytesPerSecond();
-	const double need = std::min(double(size), rate) - keyframeTokens_;
+	const double need = std::min(double(size), rate) - keyframeTokensAt(now);
 	if (need <= 0)
 		return now;
 	return now + std::chrono::duration_cast<SessionTime>(std::chrono::duration<double>(need / rate)) +

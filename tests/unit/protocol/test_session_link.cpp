@@ -1804,6 +1804,8 @@ TEST(SessionLinkV2, AMinuteAtFourKbitCarriesTheTextureAndTheKeyframes)
 	EXPECT_LE(s.maxWindowBytes, 500u);
 	EXPECT_EQ(r.keyframesLost, 0u);
 	EXPECT_EQ(r.missingReference, 0u);
+	/* None waits long: the hold, then at most a share's second or two (the bucket fills while the window is full). */
+	EXPECT_LT(s.maxKeyframeDelay, 2500ms);
 	/* Thinned beside the texture, whole after it: over the minute more than a third of them arrive, bit-exact. */
 	EXPECT_GT(link.records.size() * 3, link.pushed.size());
 	for (const auto &[frame, rec] : link.records)
@@ -1811,4 +1813,26 @@ TEST(SessionLinkV2, AMinuteAtFourKbitCarriesTheTextureAndTheKeyframes)
 	RecordProperty("texture_ms", static_cast<int>(r.textureTime->count() / 1000));
 	RecordProperty("keyframes_received", static_cast<int>(link.records.size()));
 	RecordProperty("keyframes_pushed", static_cast<int>(link.pushed.size()));
+}
+
+/* The input ends while the texture still comes: what is queued goes within the hold and the share's second, not at the BYE. */
+TEST(SessionLinkV2, KeyframesQueuedWhenTheInputEndsGoBesideTheTexture)
+{
+	SenderConfig sc = senderConfig(0xe0d);
+	sc.wireVersion = kVersion2;
+	sc.maxKbps = 4;
+	sc.keyframeShare = 0.5;
+	sc.keyframeQueue = 4;
+	sc.maxDelay = 500ms;
+	sc.sessionRepeatHandshaken = 30s;
+	const auto tex = makeTexture(3900, 71);
+	Link link(sc, {}, {}, {}, 73);
+	ASSERT_TRUE(link.sender.start(baseParams(), tex, 0us).ok());
+	link.sender.setDestination(link.receiverId);
+	link.periodMs = 140;
+	link.run(0us, 3s);
+	link.run(3s, 20s, false);
+	EXPECT_FALSE(link.receiver.stats().textureTime.has_value() && *link.receiver.stats().textureTime < 5s);
+	EXPECT_LT(link.sender.stats().maxKeyframeDelay, 2s);
+	EXPECT_EQ(link.records.size() + link.sender.stats().keyframesDropped, link.pushed.size());
 }

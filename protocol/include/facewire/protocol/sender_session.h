@@ -361,6 +361,7 @@ private:
 	bool keyframeFits(std::size_t size, SessionTime now);
 	bool shareApplies() const;
 	void refillKeyframeShare(SessionTime now);
+	double keyframeTokensAt(SessionTime now) const;
 	SessionTime keyframeShareReady(std::size_t size, SessionTime now) const;
 	SessionTime windowReady(std::size_t size, SessionTime now);
 	double bestRoom() const;
