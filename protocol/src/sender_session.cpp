@@ -146,8 +146,6 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 	started_ = now;
 	keyframeShareRefilled_ = now;
 	keyframeTokens_ = keyframeShare() * bytesPerSecond();
-	keyframeShareRefilled_ = now;
-	keyframeTokens_ = keyframeShare() * bytesPerSecond();
 	sequence_ = config_.initialSequence;
 	datagramsSent_ = 0;
 	unicasts_.clear();
@@ -555,6 +553,16 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 	if (now >= nextSession_ && coarseFirst && destinationHoldsSession())
 		nextSession_ = now + config_.sessionRepeat;
 
+	/*
+	 * A keyframe datagram that waits for room goes before a SESSION repeat
+	 * (which then slips by up to a second): on a link whose window a repeat
+	 * and that datagram cannot share, the repeat falling due each time the
+	 * last one left would keep it out for good, and the texture behind it.
+	 */
+	if (keyframeWaiting_ > 0 && lastSession_ > SessionTime{ INT64_MIN / 2 } && !coarseFirst &&
+	    keyframesDue(now))
+		sendHeldKeyframes(out, now, Lane::Keyframe);
+
 	/* SESSION first: nothing else means anything to a receiver without it. */
 	const uint32_t sessionSequence = sequence_;
 	if (now >= nextSession_ && trySend(out, Message{ params_ }, std::nullopt, Lane::Priority, now) == SendVerdict::Sent) {
@@ -786,8 +794,8 @@ void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime no
 			if (v != SendVerdict::EncodeFailed && v != SendVerdict::RateLimited)
 				break;
 			/* One that fits once the window and the share's bucket have room waits for it: fewer, fuller datagrams. */
-			if (v == SendVerdict::RateLimited &&
-			    double(lastTriedSize_ + config_.sealGrowth + config_.ipHeaderSize + stopReserve_) <= bestRoom())
+			if (v == SendVerdict::RateLimited && lane == Lane::Keyframe &&
+			    double(lastTriedSize_ + config_.sealGrowth + config_.ipHeaderSize) <= bestRoom())
 				break;
 			if (!redundant.empty())
 				redundant.pop_back();
@@ -806,6 +814,8 @@ void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime no
 			/* One record alone is more than the whole window (a link under ~1.7 kbit/s): it never can go. */
 			keyframes_.pop_front();
 			stats_.keyframesDropped++;
+			keyframeRetry_ = SessionTime{ INT64_MIN / 2 };
+			keyframeWaiting_ = 0;
 			continue;
 		}
 		if (v != SendVerdict::Sent) {

@@ -169,6 +169,21 @@ inline fs::path clip()
 	return c;
 }
 
+/* A clip of 10 s or more: the shared one, or a generated one of 300 frames (the fallback above is 2 s). */
+inline fs::path longClip()
+{
+	static const fs::path c = [] {
+		const fs::path shared = kShared / "clips/talk_d3.mp4";
+		if (fs::exists(shared))
+			return shared;
+		const fs::path demo = scratch() / "astronaut-long.mp4";
+		const std::string cmd = (kBin / "facewire-make-demo").string() + " --frames 300 --out " + demo.string() +
+					" >/dev/null 2>&1";
+		return std::system(cmd.c_str()) == 0 ? demo : fs::path();
+	}();
+	return c;
+}
+
 inline json readJson(const fs::path &p)
 {
 	std::ifstream in(p);

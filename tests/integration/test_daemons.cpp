@@ -302,12 +302,14 @@ TEST(Daemons, ThirtyPercentLossKeepsTheReceiverRendering)
 
 TEST(Daemons, ReceiverAndSenderRestartsRecover)
 {
-	REQUIRE_CLIP();
+	/* The first sender must outlive both receivers' changes: 8 s of input, not the 2 s fallback clip. */
+	if (longClip().empty())
+		GTEST_SKIP() << "no clip: neither ../shared nor facewire-make-demo";
 	const int port = freePort();
 	const std::string addr = "udp://127.0.0.1:" + std::to_string(port);
 	const fs::path first = scratch() / "restart-a.y4m", second = scratch() / "restart-b.y4m";
 	/* A sender with a long input; the first receiver goes away after 1.5 s, a new one takes over. */
-	Process tx("facewire-sender", { "--input", clip().string(), "--frames", "240", "--dest", addr },
+	Process tx("facewire-sender", { "--input", longClip().string(), "--frames", "240", "--dest", addr },
 		   (scratch() / "restart-tx.log").string());
 	{
 		Process rxA("facewire-receiver", { "--listen", addr, "--sink", "y4m:" + first.string(), "--stats-interval", "0" },

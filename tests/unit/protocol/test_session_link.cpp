@@ -1836,3 +1836,34 @@ TEST(SessionLinkV2, KeyframesQueuedWhenTheInputEndsGoBesideTheTexture)
 	EXPECT_LT(link.sender.stats().maxKeyframeDelay, 2s);
 	EXPECT_EQ(link.records.size() + link.sender.stats().keyframesDropped, link.pushed.size());
 }
+
+/*
+ * 2 kbit/s to a group: a SESSION every second (106 bytes) and the first,
+ * intra record (about 230) never share the 250-byte window, and the repeat
+ * fell due each time the last one left it, so no keyframe went, ever (found
+ * in review). A keyframe datagram waiting for room now goes before a repeat.
+ */
+TEST(SessionLink, AThinGroupLinkStillCarriesKeyframesBesideTheSessionRepeats)
+{
+	SenderConfig sc = senderConfig(0x9a0b);
+	sc.maxKbps = 2;
+	sc.redundancy = 1;
+	sc.keyframeShare = 0.5;
+	sc.keyframeQueue = 4;
+	sc.groupDestination = true;
+	sc.sessionRepeat = 1s;
+	sc.textureRepeat = 0s;
+	Link link(sc, {}, {}, {}, 79);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(600, 81), 0us).ok());
+	link.periodMs = 140;
+	link.run(0us, 30s);
+	EXPECT_GT(link.sender.stats().keyframesSent, 20u);
+	EXPECT_TRUE(link.records.count(0));
+	EXPECT_LE(link.sender.stats().maxWindowBytes, 250u);
+	EXPECT_LT(link.sender.stats().maxKeyframeDelay, 4s);
+	/*
+	 * The texture does not come in 30 s here: the repeats take 42% of the
+	 * link. Fewer repeats on thin links is open (docs/operations.md, "One
+	 * knob").
+	 */
+}
