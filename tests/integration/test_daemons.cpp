@@ -74,7 +74,8 @@ PairRun runPair(const std::string &name, const std::string &listen, const std::s
 		txArgs.insert(txArgs.end(), { "--frames", std::to_string(kFrames) });
 	txArgs.insert(txArgs.end(), txExtra.begin(), txExtra.end());
 	Process tx("facewire-sender", txArgs, (scratch() / (name + "-tx.log")).string());
-	r.senderCode = tx.wait(std::chrono::seconds(30));
+	/* Thin-link runs go on after their input until the texture is in: 20 s or so, twice that under TSan. */
+	r.senderCode = tx.wait(std::chrono::seconds(30) * std::max(1, timingSlack() / 2));
 	r.receiverCode = rx.wait(std::chrono::seconds(10));
 	r.out = readY4m(y4m);
 	if (fs::exists(stats)) {
