@@ -291,6 +291,10 @@ bool keyframeValid(const KeyframeMessage &m, uint8_t version, const ModelDirecto
 		/* A POINTS record carries nothing of a MODEL one, so that decoding gives back what was encoded. */
 		if (c.values.size() != n || c.modelTag != 0 || c.model != ModelRecordValues{})
 			return false;
+		if (c.prediction != PointPrediction::Chain &&
+		    (c.coding != KeyframeCoding::Predictive || c.prediction != PointPrediction::Tree || version != kVersion2 ||
+		     m.pointCount != kSchemeDlib68Iris2Points))
+			return false;
 		if (c.coding == KeyframeCoding::Intra) {
 			if (!std::all_of(c.values.begin(), c.values.end(), [](int32_t v) { return inCoordRange(v); }))
 				return false;
@@ -813,9 +817,20 @@ Result<std::vector<uint8_t>, EncodeError> encodeDatagram(const DatagramHeader &h
 	const bool v2 = header.version == kVersion2;
 	if (header.version != kVersion && !v2)
 		return unexpected(EncodeError::BadValue);
-	if ((header.flags & ~(v2 ? kFlagsKnownV2 : kFlagsKnown)) != 0 ||
+	if ((header.flags & ~(v2 ? kFlagsKnownV2 : kFlagsKnown)) != 0 || (header.flags & kFlagTree) != 0 ||
 	    !messageValid(message, header.version, models))
 		return unexpected(EncodeError::BadValue);
+	/* One prediction per datagram: the flag speaks for all its PREDICTIVE records. */
+	std::optional<PointPrediction> prediction;
+	if (const auto *k = std::get_if<KeyframeMessage>(&message))
+		for (const CodedKeyframe &c : k->records) {
+			if (c.coding != KeyframeCoding::Predictive)
+				continue;
+			if (prediction && *prediction != c.prediction)
+				return unexpected(EncodeError::BadValue);
+			prediction = c.prediction;
+		}
+	const uint8_t flags = header.flags | (prediction == PointPrediction::Tree ? kFlagTree : 0);
 	const bool isSession = message.index() == 0;
 	if (isSession && !sessionV2Valid(std::get<SessionParams>(message), header.version))
 		return unexpected(EncodeError::BadValue);
@@ -830,7 +845,7 @@ Result<std::vector<uint8_t>, EncodeError> encodeDatagram(const DatagramHeader &h
 	ByteWriter w(out);
 	w.u8(kMagic);
 	w.u8(static_cast<uint8_t>((header.version << 4) | static_cast<uint8_t>(messageType(message))));
-	w.u8(header.flags);
+	w.u8(flags);
 	if (longForm) {
 		w.u32(header.session);
 		w.u32(header.sequence);
@@ -892,6 +907,8 @@ Result<Datagram, DecodeError> decodeDatagram(std::span<const uint8_t> bytes, con
 		return unexpected(DecodeError::Truncated);
 	if ((flags & ~(v2 ? kFlagsKnownV2 : kFlagsKnown)) != 0)
 		return unexpected(DecodeError::BadFlags);
+	if ((flags & kFlagTree) != 0 && type != static_cast<uint8_t>(MessageType::Keyframe))
+		return unexpected(DecodeError::BadFlags);
 	const bool longForm = !v2 || (flags & kFlagLong) != 0;
 	const bool hasCrc = !v2 || (flags & kFlagCrc) != 0;
 	const std::size_t headerSize = longForm ? kHeaderSize : kShortHeaderSize;
@@ -909,7 +926,8 @@ Result<Datagram, DecodeError> decodeDatagram(std::span<const uint8_t> bytes, con
 	}
 
 	Datagram d{ {}, Bye{} };
-	d.header.flags = flags;
+	/* The tree bit describes the records, and goes into them. */
+	d.header.flags = flags & static_cast<uint8_t>(~kFlagTree);
 	d.header.version = version;
 	ByteReader body(bytes.first(bodyEnd));
 	std::span<const uint8_t> skipped;
@@ -942,6 +960,17 @@ Result<Datagram, DecodeError> decodeDatagram(std::span<const uint8_t> bytes, con
 		return unexpected(m.error());
 	if (body.remaining() != 0)
 		return unexpected(DecodeError::LengthMismatch);
+	if ((flags & kFlagTree) != 0) {
+		bool predictive = false;
+		for (CodedKeyframe &c : std::get<KeyframeMessage>(*m).records)
+			if (c.coding == KeyframeCoding::Predictive) {
+				c.prediction = PointPrediction::Tree;
+				predictive = true;
+			}
+		/* The flag on a datagram without a PREDICTIVE record has no meaning: one spelling per datagram. */
+		if (!predictive)
+			return unexpected(DecodeError::BadFlags);
+	}
 	d.message = std::move(*m);
 	return d;
 }

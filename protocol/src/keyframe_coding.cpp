@@ -22,6 +22,30 @@ int64_t floorDiv(int64_t a, int64_t b)
 
 } /* namespace */
 
+/*
+ * Fitted to the residuals of keyframes 5 and 8 frames apart on the six
+ * shared clips (Prim's minimum spanning tree from point 33 on the mean
+ * absolute difference of two points' residuals): 9-13% fewer residual bits
+ * than the chain on the three speech clips it never saw (docs/protocol.md
+ * 11.17). The chin follows the lower lip, the mouth the nose's base, each
+ * eye its own corners: points that move together, not those numbered together.
+ */
+const std::array<int8_t, kSchemeDlib68Iris2Points> kPredictionParent = {
+	1, 2, 3, 4, 5, 6, 7, 8, 66, 8, 9, 10, 11, 12, 13, 14, 15,	/* jaw 0..16 */
+	36, 17, 18, 19, 20, 21, 22, 23, 24, 25,				/* brows 17..26 */
+	28, 29, 30, 33, 32, 33, -1, 33, 34,				/* nose 27..35 */
+	41, 36, 37, 42, 39, 40, 27, 44, 45, 46, 47, 42,			/* eyes 36..47 */
+	60, 61, 51, 32, 51, 63, 64, 56, 57, 58, 59, 60,			/* outer lips 48..59 */
+	49, 62, 51, 62, 53, 56, 65, 66,					/* inner lips 60..67 */
+	40, 47,								/* irises 68, 69 */
+};
+
+const std::array<uint8_t, kSchemeDlib68Iris2Points> kPredictionOrder = {
+	33, 32, 31, 34, 35, 30, 29, 28, 27, 42, 47, 46, 45, 39, 40, 41, 36, 44, 43, 37, 38, 51, 50, 62,
+	61, 63, 52, 49, 53, 60, 48, 64, 54, 59, 58, 57, 56, 65, 66, 67, 55, 17, 18, 19, 20, 21, 22, 23,
+	24, 25, 26, 69, 68, 8, 9, 7, 10, 11, 12, 13, 14, 15, 16, 6, 5, 4, 3, 2, 1, 0,
+};
+
 CodedKeyframe codeIntra(const KeyframeRecord &record)
 {
 	CodedKeyframe c;
@@ -31,7 +55,7 @@ CodedKeyframe codeIntra(const KeyframeRecord &record)
 	return c;
 }
 
-CodedKeyframe codePredictive(const KeyframeRecord &record, const KeyframeRecord &ref)
+CodedKeyframe codePredictive(const KeyframeRecord &record, const KeyframeRecord &ref, PointPrediction prediction)
 {
 	CodedKeyframe c;
 	c.frame = record.frame;
@@ -56,6 +80,15 @@ CodedKeyframe codePredictive(const KeyframeRecord &record, const KeyframeRecord 
 	 * on the same axis: on real clips this takes a quarter off the bits.
 	 */
 	c.values.resize(n);
+	if (prediction == PointPrediction::Tree && n == 2 * kPredictionParent.size()) {
+		c.prediction = PointPrediction::Tree;
+		auto residual = [&](std::size_t i) { return int64_t{ record.coords[i] } - ref.coords[i] - t[i & 1]; };
+		for (std::size_t i = 0; i < n; i++) {
+			const int parent = kPredictionParent[i / 2];
+			c.values[i] = static_cast<int32_t>(residual(i) - (parent < 0 ? 0 : residual(2 * parent + (i & 1))));
+		}
+		return c;
+	}
 	int64_t prev[2] = { 0, 0 };
 	for (std::size_t i = 0; i < n; i++) {
 		const int64_t residual = int64_t{ record.coords[i] } - ref.coords[i] - t[i & 1];
@@ -88,6 +121,23 @@ Result<KeyframeRecord, DecodeError> resolveKeyframe(const CodedKeyframe &coded, 
 	if (ref->coords.size() != coded.values.size())
 		return unexpected(DecodeError::BadValue);
 	r.coords.resize(coded.values.size());
+	if (coded.prediction == PointPrediction::Tree) {
+		if (coded.values.size() != 2 * kPredictionParent.size())
+			return unexpected(DecodeError::BadValue);
+		/* Parents first: each residual is its value plus its parent's residual (64-bit, at most 70 deep). */
+		std::array<int64_t, 2 * kSchemeDlib68Iris2Points> residual{};
+		for (const uint8_t p : kPredictionOrder)
+			for (std::size_t a = 0; a < 2; a++) {
+				const int parent = kPredictionParent[p];
+				const std::size_t i = 2 * p + a;
+				residual[i] = coded.values[i] + (parent < 0 ? 0 : residual[2 * parent + a]);
+				const int64_t v = int64_t{ ref->coords[i] } + (a ? coded.ty : coded.tx) + residual[i];
+				if (v < kCoordMin || v > kCoordMax)
+					return unexpected(DecodeError::BadValue);
+				r.coords[i] = static_cast<int32_t>(v);
+			}
+		return r;
+	}
 	int64_t residual[2] = { 0, 0 };
 	for (std::size_t i = 0; i < coded.values.size(); i++) {
 		residual[i & 1] += coded.values[i];

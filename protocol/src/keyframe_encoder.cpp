@@ -70,7 +70,7 @@ Result<KeyframeMessage, EncodeError> KeyframeEncoder::encode(const KeyframeRecor
 			kept.model.reset();
 	}
 	if (!kept.model) {
-		coded = intra ? codeIntra(record) : codePredictive(record, *last_);
+		coded = intra ? codeIntra(record) : codePredictive(record, *last_, config_.prediction);
 		if (!intra && !predictiveInRange(coded))
 			coded = codeIntra(record);
 	}

@@ -432,11 +432,12 @@ TEST(DatagramV2, HeaderErrors)
 		d[1] = static_cast<uint8_t>(0x20 | type);
 		EXPECT_EQ(decodeError(d), DecodeError::UnknownType) << int(type);
 	}
-	/* v2: encrypted (bit 0) is refused until v2 sealing is specified; bits 3-7 are reserved. */
+	/* v2: encrypted (bit 0) is refused until v2 sealing is specified; bits 4-7 are reserved; bit 3 is KEYFRAME's (11.17). */
 	for (uint8_t bit : { 0x01, 0x08, 0x10, 0x20, 0x40, 0x80 }) {
 		std::vector<uint8_t> d = kGoldenShortKeyframe;
 		d[2] |= bit;
-		EXPECT_EQ(decodeError(d), DecodeError::BadFlags) << int(bit);
+		if (bit != kFlagTree)
+			EXPECT_EQ(decodeError(d), DecodeError::BadFlags) << int(bit);
 		d = kGoldenLongSession;
 		d[2] |= bit;
 		EXPECT_EQ(decodeError(sealed(withoutTrailer(d))), DecodeError::BadFlags) << int(bit);

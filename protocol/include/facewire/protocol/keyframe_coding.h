@@ -2,6 +2,8 @@
 /* Keyframe records <-> their coded forms: intra, or predictive against a reference. */
 #pragma once
 
+#include <array>
+
 #include "facewire/protocol/errors.h"
 #include "facewire/protocol/messages.h"
 #include "facewire/protocol/model_synthesis.h"
@@ -19,8 +21,22 @@ CodedKeyframe codeIntra(const KeyframeRecord &record);
  * axis of the previous point; r_{-2} = r_{-1} = 0). Both must hold the same
  * number of coordinates. predictiveInRange() tells whether the values fit
  * the wire; absurd coordinates may not, and are then sent intra.
+ *
+ * With PointPrediction::Tree (70 points only; otherwise the chain is used)
+ * point p's residual is taken against its parent's in kPredictionTree, the
+ * root's against 0: neighbours on the face that move together, not those
+ * next in the numbering (docs/protocol.md 11.17).
  */
-CodedKeyframe codePredictive(const KeyframeRecord &record, const KeyframeRecord &ref);
+CodedKeyframe codePredictive(const KeyframeRecord &record, const KeyframeRecord &ref,
+			     PointPrediction prediction = PointPrediction::Chain);
+
+/*
+ * The prediction tree of scheme 1's 70 points: each point's parent, -1 for
+ * the root (point 33). Every parent comes before its children in
+ * kPredictionOrder, the order a decoder adds the residuals up in.
+ */
+extern const std::array<int8_t, kSchemeDlib68Iris2Points> kPredictionParent;
+extern const std::array<uint8_t, kSchemeDlib68Iris2Points> kPredictionOrder;
 
 bool predictiveInRange(const CodedKeyframe &coded);
 
@@ -37,8 +53,9 @@ bool modelInRange(const CodedKeyframe &coded);
 
 /*
  * The absolute record of a coded one. ref is the record the predictive form
- * names (nullptr: MissingReference); BadValue when the point count differs or
- * a coordinate leaves [kCoordMin, kCoordMax].
+ * names (nullptr: MissingReference); BadValue when the point count differs,
+ * a tree-predicted record has other than 70 points, or a coordinate leaves
+ * [kCoordMin, kCoordMax].
  */
 Result<KeyframeRecord, DecodeError> resolveKeyframe(const CodedKeyframe &coded, const KeyframeRecord *ref);
 

@@ -18,6 +18,8 @@ struct KeyframeEncoderConfig {
 	unsigned intraPeriod = 32;
 	/* Records per message: the new one plus redundancy - 1 earlier ones (1..kMaxRecords). */
 	unsigned redundancy = 1;
+	/* How PREDICTIVE records take residuals: Tree only in wire v2, and only for 70 points (else Chain). */
+	PointPrediction prediction = PointPrediction::Chain;
 };
 
 /*

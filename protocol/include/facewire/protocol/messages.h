@@ -125,6 +125,17 @@ enum class KeyframeCoding : uint8_t {
 	ModelPredictive = 3,	/* ... the differences to the reference record's codes */
 };
 
+/*
+ * What a POINTS PREDICTIVE record's residual of a point is taken against:
+ * the previous point's (Chain, section 5.3) or its parent's in the scheme's
+ * prediction tree (Tree, v2 only: section 11.17; a KEYFRAME v2 header's flag
+ * bit 3 says its records use it).
+ */
+enum class PointPrediction : uint8_t {
+	Chain = 0,
+	Tree = 1,
+};
+
 constexpr bool isModelCoding(KeyframeCoding c)
 {
 	return c == KeyframeCoding::ModelIntra || c == KeyframeCoding::ModelPredictive;
@@ -144,6 +155,7 @@ struct CodedKeyframe {
 	uint32_t reference = 0;		/* Predictive and ModelPredictive only */
 	int32_t tx = 0, ty = 0;		/* Predictive only */
 	std::vector<int32_t> values;	/* Intra and Predictive only */
+	PointPrediction prediction = PointPrediction::Chain;	/* Predictive only */
 	uint8_t modelTag = 0;		/* Model* only: the model's id mod kModelTags */
 	ModelRecordValues model{};	/* Model* only */
 

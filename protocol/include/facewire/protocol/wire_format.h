@@ -48,7 +48,14 @@ inline constexpr uint8_t kFlagsKnown = 0x00;	/* bits a v1 decoder accepts */
 /* v2 only: a CRC-32C trailer follows the body; the long header form. */
 inline constexpr uint8_t kFlagCrc = 0x02;
 inline constexpr uint8_t kFlagLong = 0x04;
-inline constexpr uint8_t kFlagsKnownV2 = kFlagCrc | kFlagLong;
+/*
+ * v2 KEYFRAME only: its POINTS PREDICTIVE records are tree-predicted
+ * (PointPrediction::Tree, docs/protocol.md 11.17). encodeDatagram sets it
+ * from the records; a caller's header never does, and decodeDatagram moves
+ * it into the records. On any other type BadFlags.
+ */
+inline constexpr uint8_t kFlagTree = 0x08;
+inline constexpr uint8_t kFlagsKnownV2 = kFlagCrc | kFlagLong | kFlagTree;
 
 /*
  * SESSION body; v2 appends maxDelay (2), residualBound (2), modelId (1),
