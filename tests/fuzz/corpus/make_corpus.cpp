@@ -85,6 +85,11 @@ void writeV2(const std::string &dir, const std::vector<uint8_t> &texture,
 	std::vector<KeyframeMessage> keyframes;
 	for (const KeyframeRecord &r : seq)
 		keyframes.push_back(*enc.encode(r));
+	/* Tree-predicted records (flag bit 3, docs/protocol.md 11.17). */
+	KeyframeEncoder treeEnc({ 70, 0, 2, PointPrediction::Tree });
+	std::vector<KeyframeMessage> treeKeyframes;
+	for (const KeyframeRecord &r : seq)
+		treeKeyframes.push_back(*treeEnc.encode(r));
 
 	Heartbeat hb;
 	hb.role = PeerRole::Receiver;
@@ -99,6 +104,7 @@ void writeV2(const std::string &dir, const std::vector<uint8_t> &texture,
 		{ "fragment", frag->fragment(1) },
 		{ "keyframe_intra", keyframes[0] },
 		{ "keyframe_predictive_r2", keyframes[2] },
+		{ "keyframe_tree_r2", treeKeyframes[2] },
 		{ "bye", Bye{ seq.back().frame, ByeReason::Normal } },
 		{ "nack", Nack{ 3, { { 0, 1 }, { 2, 1 } } } },
 		{ "heartbeat", hb },
