@@ -50,6 +50,10 @@ int main(int argc, char **argv)
 		       "(wire v2 tells receivers; with --wire-version 1 they need --jitter-ms raised by as much). "
 		       "Default: from --max-kbps, 500 below 8 kbit/s, 250 below 12, else 0")
 		->check(CLI::Range(0, 1000));
+	app.add_flag("!--no-lookahead-hold", cfg.lookaheadHold,
+		     "Send each keyframe --max-delay-ms after its decision, not as late as one a whole lookahead "
+		     "after the keyframe before it (which shares datagrams at no cost in latency): for comparisons")
+		->capture_default_str();
 	app.add_option("--wire-version", cfg.wireVersion,
 		       "Wire format: 2 (short headers, no CRC on UDP; the default) or 1 (for receivers built before v2; "
 		       "what --key speaks)")
@@ -88,6 +92,10 @@ int main(int argc, char **argv)
 		->check(CLI::IsMember({ "paper", "even", "error-bounded" }))->capture_default_str();
 	app.add_option("--max-error", maxError, "error-bounded: the bound on every point, e.g. 6px or 5%iod (default 6px)");
 	app.add_option("--threshold-mode", thresholdMode, "px or iod")->check(CLI::IsMember({ "px", "iod" }))->capture_default_str();
+	app.add_option("--point-prediction", cfg.stream.pointPrediction,
+		       "Wire v2: predict each point's residual from its parent in the face's prediction tree (tree) "
+		       "or from the point numbered before it (chain, v1's)")
+		->transform(CLI::CheckedTransformer(sender::pointPredictionNames(), CLI::ignore_case));
 	app.add_option("--quant-step", cfg.stream.quantStep, "Coordinate step in pixels")->check(common::finiteRange(1.0 / 64, 8.0))->capture_default_str();
 	app.add_option("--texture-quality", cfg.stream.textureQuality, "Best quality of the base texture (every format), 1-100")->check(CLI::Range(1, 100))->capture_default_str();
 	app.add_option("--texture-format", textureFormat,

@@ -55,7 +55,8 @@ constexpr std::size_t kMaxUnicastLog = 4096;
 
 SenderSession::SenderSession(const SenderConfig &config)
 	: config_(config),
-	  encoder_(KeyframeEncoderConfig{ kSchemeDlib68Iris2Points, config.intraPeriod, config.redundancy })
+	  encoder_(KeyframeEncoderConfig{ kSchemeDlib68Iris2Points, config.intraPeriod, config.redundancy,
+					  config.wireVersion == kVersion2 ? config.prediction : PointPrediction::Chain })
 {
 }
 
@@ -172,7 +173,8 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 	return p;
 }
 
-Result<std::size_t, EncodeError> SenderSession::pushKeyframe(const KeyframeRecord &record, SessionTime now)
+Result<std::size_t, EncodeError> SenderSession::pushKeyframe(const KeyframeRecord &record, SessionTime now,
+							   std::optional<SessionTime> sendBy)
 {
 	if (!running_)
 		return unexpected(EncodeError::BadOrder);
@@ -184,9 +186,12 @@ Result<std::size_t, EncodeError> SenderSession::pushKeyframe(const KeyframeRecor
 	lastKeyframePushed_ = now;
 	if (record.frame == params_.baseFrame)
 		baseKeyframe_ = KeyframeMessage{ params_.pointCount, { codeIntra(record) } };
-	if (keyframes_.empty())
-		heldSince_ = now;
-	keyframes_.push_back({ record, now });
+	SessionTime due = now + config_.maxDelay;
+	if (sendBy) {
+		const SessionTime cap = due + lookaheadTime();
+		due = std::clamp(*sendBy, now, cap);
+	}
+	keyframes_.push_back({ record, now, due });
 	while (keyframes_.size() > std::max<std::size_t>(config_.keyframeQueue, 1)) {
 		keyframes_.erase(keyframes_.begin() + static_cast<std::ptrdiff_t>(thinningVictim()));
 		stats_.keyframesDropped++;
@@ -729,7 +734,24 @@ bool SenderSession::keyframesDue(SessionTime now) const
 {
 	if (keyframes_.empty())
 		return false;
-	return config_.maxDelay.count() == 0 || now >= heldSince_ + config_.maxDelay || keyframes_.size() >= holdLimit();
+	return now >= heldDue() || keyframes_.size() >= holdLimit();
+}
+
+SessionTime SenderSession::heldDue() const
+{
+	SessionTime due = kNever;
+	for (const auto &k : keyframes_)
+		due = std::min(due, k.due);
+	return due;
+}
+
+/* The lookahead's frames at the session's frame rate: what a receiver's playout delay holds beyond maxDelay. */
+SessionTime SenderSession::lookaheadTime() const
+{
+	if (params_.frameRateNum == 0 || params_.frameRateDen == 0)
+		return SessionTime{ 0 };
+	return std::chrono::duration_cast<SessionTime>(std::chrono::duration<double>(
+		double(params_.lookahead) * params_.frameRateDen / params_.frameRateNum));
 }
 
 /*
@@ -847,8 +869,6 @@ void SenderSession::sendHeldKeyframes(std::vector<Outgoing> &out, SessionTime no
 			stats_.keyframesSent++;
 			keyframes_.pop_front();
 		}
-		if (!keyframes_.empty())
-			heldSince_ = keyframes_.front().pushed;
 	}
 }
 
@@ -1082,8 +1102,8 @@ SessionTime SenderSession::nextWakeup() const
 	 * once it is (the last poll found them due), they wait only for the rate.
 	 */
 	bool holding = false;
-	if (config_.maxDelay.count() > 0 && !keyframes_.empty() && keyframes_.size() < holdLimit()) {
-		const SessionTime due = heldSince_ + config_.maxDelay;
+	if (!keyframes_.empty() && keyframes_.size() < holdLimit()) {
+		const SessionTime due = heldDue();
 		holding = due > lastPoll_;
 		if (holding)
 			t = std::min(t, due);

@@ -37,14 +37,17 @@ void KeyframePipeline::push(int64_t frame, bool faceFound, const common::Feature
 void KeyframePipeline::push(int64_t frame, bool faceFound, const common::FeatureVector &points,
 			    const common::FeatureVector &selectionPoints, std::vector<Keyframe> &out)
 {
+	current_ = frame;
 	if (!faceFound) {
 		flushSelector(out);
 		recent_.clear();
+		lastEmitted_ = -1;
 		return;
 	}
 
 	if (mode_ == KeyframeMode::Every) {
-		out.push_back({ frame, points, common::KeyframeReason::Lookahead });
+		out.push_back({ frame, points, common::KeyframeReason::Lookahead, frame, lastEmitted_ });
+		lastEmitted_ = frame;
 		return;
 	}
 
@@ -72,6 +75,7 @@ void KeyframePipeline::finish(std::vector<Keyframe> &out)
 {
 	flushSelector(out);
 	recent_.clear();
+	lastEmitted_ = -1;
 }
 
 int64_t KeyframePipeline::framesOverBound() const
@@ -101,8 +105,17 @@ void KeyframePipeline::emit(const common::KeyframeDecision &d, std::vector<Keyfr
 	const auto it = std::find_if(recent_.begin(), recent_.end(),
 				     [&](const Held &h) { return h.frame == d.frame; });
 	/* The selector never looks back further than N frames, which recent_ holds. */
-	if (it != recent_.end())
-		out.push_back({ d.frame, it->points, d.reason });
+	if (it == recent_.end())
+		return;
+	out.push_back({ d.frame, it->points, d.reason, current_, lastEmitted_ });
+	lastEmitted_ = d.frame;
+}
+
+int64_t keyframeSlackFrames(const Keyframe &k, int lookahead)
+{
+	if (k.previous < 0)
+		return 0;
+	return std::max<int64_t>(0, k.previous + lookahead - k.decidedAt);
 }
 
 } /* namespace facewire::sender */

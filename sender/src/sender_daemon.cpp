@@ -74,6 +74,7 @@ private:
 
 	int setUp();
 	void onFrameTick();
+	proto::SessionTime sendBy(const Keyframe &k) const;
 	void sendAll(std::vector<proto::Outgoing> out);
 	void schedulePoll();
 	void onDatagram(transport::PeerId from, std::span<const uint8_t> bytes);
@@ -220,6 +221,7 @@ int SenderDaemon::setUp()
 	sessionConfig_.wireVersion = static_cast<uint8_t>(config_.wireVersion != 0 ? config_.wireVersion
 										 : secure_ ? proto::kVersion : proto::kVersion2);
 	sessionConfig_.wireCrc = false;
+	sessionConfig_.prediction = config_.stream.pointPrediction;
 	/*
 	 * The one knob: what --max-kbps leaves to choose (docs/operations.md,
 	 * "One knob"). A v1 SESSION cannot tell receivers of a hold, so v1
@@ -540,7 +542,7 @@ void SenderDaemon::onFrameTick()
 	for (const auto &k : keys) {
 		if (!session_->running())
 			continue;
-		auto pushed = session_->pushKeyframe(keyframeRecord(k), now());
+		auto pushed = session_->pushKeyframe(keyframeRecord(k), now(), sendBy(k));
 		if (!pushed)
 			FW_LOG(Proto, warn, "keyframe {}: {}", k.frame, proto::toString(pushed.error()));
 		++keyframes_;
@@ -567,6 +569,21 @@ void SenderDaemon::onFrameTick()
 		if (!ec)
 			onFrameTick();
 	});
+}
+
+/*
+ * When receivers first need keyframe k (keyframeSlackFrames): until then it
+ * may wait for others to share its datagram, beside --max-delay-ms, which
+ * their playout adds. The analysis time it was decided after is in every
+ * keyframe's transit alike, and the receivers' jitter margin covers what varies.
+ */
+proto::SessionTime SenderDaemon::sendBy(const Keyframe &k) const
+{
+	const double fps = source_ && source_->fps() > 0 ? source_->fps() : 30.0;
+	const int64_t frames = config_.lookaheadHold ? keyframeSlackFrames(k, config_.stream.selector.lookahead) : 0;
+	const double slack = static_cast<double>(frames) / fps;
+	return now() + sessionConfig_.maxDelay +
+	       std::chrono::duration_cast<proto::SessionTime>(std::chrono::duration<double>(slack));
 }
 
 /*

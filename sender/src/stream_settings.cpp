@@ -40,6 +40,15 @@ common::Result<common::SelectorConfig, std::string> selectorFromFlags(const Stre
 	return sel;
 }
 
+const std::map<std::string, protocol::PointPrediction> &pointPredictionNames()
+{
+	static const std::map<std::string, protocol::PointPrediction> names = {
+		{ "chain", protocol::PointPrediction::Chain },
+		{ "tree", protocol::PointPrediction::Tree },
+	};
+	return names;
+}
+
 const char *selectorKindName(common::SelectorKind kind)
 {
 	switch (kind) {

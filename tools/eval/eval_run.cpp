@@ -207,6 +207,7 @@ common::Result<WireResult, std::string> sendOverWire(const ClipData &clip, const
 	WireSetup setup;
 	setup.session = sender::sessionParams(settings, clip.size, clip.fps, clip.baseFrame);
 	setup.quantStep = settings.quantStep;
+	setup.prediction = settings.pointPrediction;
 	return transmit(setup, texture, keys);
 }
 

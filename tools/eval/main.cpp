@@ -194,6 +194,10 @@ int main(int argc, char **argv)
 		->check(CLI::PositiveNumber)->capture_default_str();
 	app.add_option("--threshold-mode", thresholdMode, "px (paper) or iod (fraction of the inter-ocular distance)")
 		->check(CLI::IsMember({ "px", "iod" }))->capture_default_str();
+	app.add_option("--point-prediction", opt.stream.pointPrediction,
+		       "Wire v2: predict each point's residual from its parent in the face's prediction tree (tree) "
+		       "or from the point numbered before it (chain, v1's)")
+		->transform(CLI::CheckedTransformer(sender::pointPredictionNames(), CLI::ignore_case));
 	app.add_option("--quant-step", opt.stream.quantStep, "Quantisation step of coordinates in pixels")
 		->check(CLI::Range(1.0 / 64, 8.0))->capture_default_str();
 	app.add_option("--selector", selectorName,

@@ -53,7 +53,9 @@ common::Result<WireResult, std::string> transmit(const WireSetup &setup, std::sp
 		if (auto err = send(fragmenter->fragment(i)); !err.empty())
 			return common::unexpected("BASE_TEXTURE: " + err);
 
-	protocol::KeyframeEncoder encoder;
+	protocol::KeyframeEncoderConfig coding;
+	coding.prediction = setup.prediction;
+	protocol::KeyframeEncoder encoder(coding);
 	for (const auto &k : keyframes) {
 		protocol::KeyframeRecord record;
 		record.frame = static_cast<uint32_t>(k.frame);

@@ -17,6 +17,7 @@ struct WireSetup {
 	/* What SESSION announces (sender::sessionParams), and the step coordinates are quantised with. */
 	protocol::SessionParams session;
 	float quantStep = 1.0f;
+	protocol::PointPrediction prediction = protocol::PointPrediction::Tree;
 };
 
 /* Bytes per message type: UDP payloads, without the 28 bytes of UDP/IPv4 header. */

@@ -996,6 +996,55 @@ TEST(SessionLink, KeyframesShareDatagramsWithinMaxDelay)
 	RecordProperty("keyframe_wire_bytes_held", std::to_string(held.keyframeWireBytes));
 }
 
+TEST(SessionLink, AKeyframeWaitsUntilItsSendByAndNoLonger)
+{
+	/* maxDelay 0: only sendBy holds a record; the lookahead (5 frames at 30 fps) caps it. */
+	SenderConfig sc = senderConfig(0x5e7d);
+	Link link(sc, {}, {}, {}, 51);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(600, 52), 0us).ok());
+	link.step(0us);
+	const auto datagramsCarrying = [&](uint32_t frame) {
+		std::size_t n = 0;
+		for (const auto &[seq, frames] : link.newFrames)
+			n += std::count(frames.begin(), frames.end(), frame) > 0;
+		return n;
+	};
+	const auto at = [&](SessionTime t0, SessionTime t1) {
+		for (SessionTime t = t0; t < t1; t += 1ms)
+			link.step(t);
+	};
+	/* The first goes at once; the second waits for its sendBy, the third joins it. */
+	ASSERT_TRUE(link.sender.pushKeyframe(makeRecord(0, link.rng), 10ms, 10ms).ok());
+	at(10ms, 20ms);
+	EXPECT_EQ(datagramsCarrying(0), 1u);
+	ASSERT_TRUE(link.sender.pushKeyframe(makeRecord(2, link.rng), 20ms, 120ms).ok());
+	at(20ms, 60ms);
+	ASSERT_TRUE(link.sender.pushKeyframe(makeRecord(4, link.rng), 60ms, 200ms).ok());
+	at(60ms, 120ms);
+	EXPECT_EQ(datagramsCarrying(2), 0u);
+	EXPECT_GT(link.sender.nextWakeup(), 119ms);
+	EXPECT_LE(link.sender.nextWakeup(), 120ms);
+	at(120ms, 130ms);
+	ASSERT_EQ(datagramsCarrying(2), 1u);
+	EXPECT_EQ(datagramsCarrying(4), 1u);
+	for (const auto &[seq, frames] : link.newFrames)
+		if (std::count(frames.begin(), frames.end(), 2u))
+			EXPECT_EQ(frames, (std::vector<uint32_t>{ 4, 2 }));
+	/* A sendBy already past goes at the next poll; one far ahead waits only the lookahead's 5 frames. */
+	ASSERT_TRUE(link.sender.pushKeyframe(makeRecord(6, link.rng), 300ms, 250ms).ok());
+	at(300ms, 302ms);
+	EXPECT_EQ(datagramsCarrying(6), 1u);
+	ASSERT_TRUE(link.sender.pushKeyframe(makeRecord(8, link.rng), 400ms, 10s).ok());
+	at(400ms, 566ms);
+	EXPECT_EQ(datagramsCarrying(8), 0u);
+	at(566ms, 568ms);
+	EXPECT_EQ(datagramsCarrying(8), 1u);
+	EXPECT_EQ(link.wakeupsNotAhead, 0);
+	at(568ms, 700ms);
+	for (uint32_t f : { 0u, 2u, 4u, 6u, 8u })
+		EXPECT_TRUE(link.records.count(f)) << f;
+}
+
 TEST(SessionLink, HeldKeyframesSurviveTenPercentLoss)
 {
 	/* The redundancy is the new records of the datagrams before: a lost datagram's keyframes come with the next. */

@@ -143,3 +143,27 @@ TEST(KeyframePipeline, ErrorBoundedKindEndsARunAtAFaceGap)
 	EXPECT_EQ(out[1].reason, common::KeyframeReason::Flush);
 	EXPECT_EQ(out[2].reason, common::KeyframeReason::First);
 }
+
+TEST(KeyframePipeline, KeyframesSayWhenTheyWereDecidedAndWhatCameBefore)
+{
+	const float mouth[] = { 2, 2, 2, 5, 5, 2, 2, 2, 2, 2, 2 };
+	KeyframePipeline p(selector(common::SelectorKind::ErrorBounded, 5, 0.9f), KeyframeMode::Interp);
+	std::vector<Keyframe> out;
+	for (int f = 0; f < 11; ++f)
+		p.push(f, true, face(mouth[f]), out);
+	p.push(11, false, {}, out);
+	p.push(12, true, face(2), out);
+	ASSERT_EQ(frames(out), (std::vector<int64_t>{ 0, 2, 3, 4, 5, 10, 12 }));
+	std::vector<int64_t> previous, decided, slack;
+	for (const auto &k : out) {
+		previous.push_back(k.previous);
+		decided.push_back(k.decidedAt);
+		slack.push_back(keyframeSlackFrames(k, 5));
+		EXPECT_GE(k.decidedAt, k.frame);
+	}
+	EXPECT_EQ(previous, (std::vector<int64_t>{ -1, 0, 2, 3, 4, 5, -1 }));
+	/* The opening's edges are seen a frame later; frame 10 only when the window is full. */
+	EXPECT_EQ(decided, (std::vector<int64_t>{ 0, 3, 4, 5, 6, 10, 12 }));
+	/* Keyframe 3 (after 2, decided at 4) may go as late as a keyframe at 2 + 5 decided at once: 3 frames. */
+	EXPECT_EQ(slack, (std::vector<int64_t>{ 0, 2, 3, 3, 3, 0, 0 }));
+}

@@ -36,6 +36,12 @@ struct SenderConfig {
 	 */
 	uint8_t wireVersion = kVersion2;
 	bool wireCrc = false;
+	/*
+	 * v2: PREDICTIVE records take each point's residual against its parent
+	 * in the prediction tree (docs/protocol.md 11.17): 9-13% fewer residual
+	 * bits than the chain. v1 always chains, whatever this says.
+	 */
+	PointPrediction prediction = PointPrediction::Tree;
 	SessionTime longHeaderInterval = std::chrono::seconds(1);
 	SessionTime longHeaderStart = std::chrono::seconds(3);
 	/*
@@ -258,8 +264,17 @@ public:
 	/* Whether receivers hold model id: MODEL records of it may go (see modelHold). */
 	bool modelReady(uint8_t id, SessionTime now) const;
 
-	/* Queues the keyframe; it goes out at the next poll(), ahead of texture fragments. */
-	Result<std::size_t, EncodeError> pushKeyframe(const KeyframeRecord &record, SessionTime now);
+	/*
+	 * Queues the keyframe; it goes out at the next poll(), ahead of texture
+	 * fragments, once it is due: maxDelay after now, or at sendBy when the
+	 * caller knows when receivers need it (the display time of the first
+	 * frame after the keyframe before it, less the transit). A record goes
+	 * with the others held when the first of them is due. sendBy is capped
+	 * at now + maxDelay + the lookahead's frames, the most a receiver's
+	 * playout delay covers; a sendBy already past sends at the next poll.
+	 */
+	Result<std::size_t, EncodeError> pushKeyframe(const KeyframeRecord &record, SessionTime now,
+						      std::optional<SessionTime> sendBy = std::nullopt);
 
 	/*
 	 * Frame `frame` was captured at `wallMicros` (microseconds since the
@@ -446,6 +461,7 @@ private:
 	struct QueuedKeyframe {
 		KeyframeRecord record;
 		SessionTime pushed;
+		SessionTime due;
 	};
 	std::deque<QueuedKeyframe> keyframes_;
 	/* The new records of the last repairHistory KEYFRAME datagrams, by sequence, oldest first. */
@@ -465,8 +481,9 @@ private:
 	bool keyframesDue(SessionTime now) const;
 	/* Held keyframes go once this many wait (the next would not fit beside their redundancy, or the queue is full). */
 	std::size_t holdLimit() const { return std::max<std::size_t>(1, std::min<std::size_t>(kMaxRecords / 2, config_.keyframeQueue)); }
-	/* Since when the queue has not been empty: a hold counts from it (dropping the oldest does not restart it). */
-	SessionTime heldSince_{ 0 };
+	/* When the held keyframes go: the earliest due of them (dropping one never delays the rest). */
+	SessionTime heldDue() const;
+	SessionTime lookaheadTime() const;
 	bool keyframesShareBlocked_ = false;
 	/* While stop() sends what is held: the window's room its BYEs need. */
 	std::size_t stopReserve_ = 0;

@@ -23,7 +23,22 @@ struct Keyframe {
 	int64_t frame = 0;
 	common::FeatureVector points{};
 	common::KeyframeReason reason = common::KeyframeReason::First;
+	/* The frame whose push decided it, and the keyframe before it in the run (-1: it starts one). */
+	int64_t decidedAt = 0;
+	int64_t previous = -1;
 };
+
+/*
+ * How many frame periods after its decision the keyframe may wait, at no cost
+ * in latency, to share a datagram. A receiver shows frame previous + 1, the
+ * first that needs it, the lookahead's frames after that frame's capture, and
+ * its playout clock is set by the keyframes that come earliest: those decided
+ * at their own frame, a whole lookahead after the one before. So a keyframe
+ * that went no later than such a one would (previous + lookahead) is never
+ * the one that sets the clock and never late. 0 for the first keyframe of a
+ * run, and when the decision came that late anyway.
+ */
+int64_t keyframeSlackFrames(const Keyframe &k, int lookahead);
 
 /*
  * Runs the selector config.kind names over analysed frames and hands out
@@ -76,6 +91,9 @@ private:
 	std::vector<common::KeyframeDecision> decisions_;
 	std::deque<Held> recent_;
 	std::size_t keep_;
+	/* The frame being pushed, and the last keyframe emitted in this run (-1: none yet). */
+	int64_t current_ = 0;
+	int64_t lastEmitted_ = -1;
 };
 
 } /* namespace facewire::sender */

@@ -40,6 +40,13 @@ struct SenderDaemonConfig {
 	 * maxKbps (linkBudget).
 	 */
 	int maxDelayMs = -1;
+	/*
+	 * A keyframe decided early may wait as long as a keyframe a whole
+	 * lookahead after the one before it would (keyframeSlackFrames): it then
+	 * shares datagrams at no cost in latency. false: each waits maxDelay
+	 * from its decision.
+	 */
+	bool lookaheadHold = true;
 	/* Wire format 1 or 2; 0 = 2, or 1 in the secure mode (v2 sealing is not specified yet). */
 	int wireVersion = 0;
 	/*

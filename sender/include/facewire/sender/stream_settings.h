@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <string_view>
 
@@ -24,6 +25,8 @@ struct StreamSettings {
 	 * and each halving of the step costs 1 bit per coordinate, 140 a keyframe.
 	 */
 	float quantStep = 1.0f;
+	/* Wire v2: PREDICTIVE records tree-predicted (docs/protocol.md 11.17); v1 always chains. */
+	protocol::PointPrediction pointPrediction = protocol::PointPrediction::Tree;
 	/* JPEG quality of the base texture; 85 keeps a 512x512 face at ~20-35 KB. */
 	int textureQuality = 85;
 	/* Smooth landmark jitter before keyframe selection (false: the raw detector). */
@@ -46,6 +49,9 @@ struct StreamSettings {
 common::Result<common::SelectorConfig, std::string> selectorFromFlags(const StreamSettings &settings,
 								      std::string_view kind,
 								      std::string_view maxError);
+
+/* --point-prediction's names, "chain" and "tree", for CLI11's CheckedTransformer. */
+const std::map<std::string, protocol::PointPrediction> &pointPredictionNames();
 
 /* "paper", "even", "error-bounded": the names selectorFromFlags reads. */
 const char *selectorKindName(common::SelectorKind kind);
