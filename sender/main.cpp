@@ -50,10 +50,10 @@ int main(int argc, char **argv)
 		       "(wire v2 tells receivers; with --wire-version 1 they need --jitter-ms raised by as much). "
 		       "Default: from --max-kbps, 500 below 8 kbit/s, 250 below 12, else 0")
 		->check(CLI::Range(0, 1000));
-	app.add_flag("!--no-lookahead-hold", cfg.lookaheadHold,
-		     "Send each keyframe --max-delay-ms after its decision, not as late as one a whole lookahead "
-		     "after the keyframe before it (which shares datagrams at no cost in latency): for comparisons")
-		->capture_default_str();
+	app.add_flag("--lookahead-hold", cfg.lookaheadHold,
+		     "Let a keyframe decided early wait as long as one a whole lookahead after the keyframe before it "
+		     "would, to share a datagram (no latency added, but only the receivers' jitter margin left; "
+		     "docs/protocol.md 6d)");
 	app.add_option("--wire-version", cfg.wireVersion,
 		       "Wire format: 2 (short headers, no CRC on UDP; the default) or 1 (for receivers built before v2; "
 		       "what --key speaks)")

@@ -23,11 +23,10 @@ int64_t floorDiv(int64_t a, int64_t b)
 } /* namespace */
 
 /*
- * Fitted to the residuals of keyframes 5 and 8 frames apart on the six
- * shared clips (Prim's minimum spanning tree from point 33 on the mean
- * absolute difference of two points' residuals): 9-13% fewer residual bits
- * than the chain on the three speech clips it never saw (docs/protocol.md
- * 11.17). The chin follows the lower lip, the mouth the nose's base, each
+ * Fitted to the residuals of keyframes 8 frames apart on the six shared
+ * clips (Prim's minimum spanning tree from point 33 on the mean absolute
+ * difference of two points' residuals): 10-13% fewer residual bits than the
+ * chain on the three speech clips it never saw (docs/protocol.md 11.17). The chin follows the lower lip, the mouth the nose's base, each
  * eye its own corners: points that move together, not those numbered together.
  */
 const std::array<int8_t, kSchemeDlib68Iris2Points> kPredictionParent = {

@@ -188,7 +188,8 @@ Result<std::size_t, EncodeError> SenderSession::pushKeyframe(const KeyframeRecor
 		baseKeyframe_ = KeyframeMessage{ params_.pointCount, { codeIntra(record) } };
 	SessionTime due = now + config_.maxDelay;
 	if (sendBy) {
-		const SessionTime cap = due + lookaheadTime();
+		/* max(): a v1 config's maxDelay is not range-checked, and clamp needs lo <= hi. */
+		const SessionTime cap = std::max(now, due + lookaheadTime());
 		due = std::clamp(*sendBy, now, cap);
 	}
 	keyframes_.push_back({ record, now, due });

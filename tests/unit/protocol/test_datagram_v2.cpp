@@ -436,8 +436,14 @@ TEST(DatagramV2, HeaderErrors)
 	for (uint8_t bit : { 0x01, 0x08, 0x10, 0x20, 0x40, 0x80 }) {
 		std::vector<uint8_t> d = kGoldenShortKeyframe;
 		d[2] |= bit;
-		if (bit != kFlagTree)
+		if (bit != kFlagTree) {
 			EXPECT_EQ(decodeError(d), DecodeError::BadFlags) << int(bit);
+		} else {
+			/* The same bits read as tree-predicted records: another message (11.17). */
+			auto tree = decodeDatagram(d);
+			ASSERT_TRUE(tree.ok());
+			EXPECT_NE(std::get<KeyframeMessage>(tree->message), goldenKeyframe());
+		}
 		d = kGoldenLongSession;
 		d[2] |= bit;
 		EXPECT_EQ(decodeError(sealed(withoutTrailer(d))), DecodeError::BadFlags) << int(bit);

@@ -1013,13 +1013,13 @@ TEST(SessionLink, AKeyframeWaitsUntilItsSendByAndNoLonger)
 		for (SessionTime t = t0; t < t1; t += 1ms)
 			link.step(t);
 	};
-	/* The first goes at once; the second waits for its sendBy, the third joins it. */
+	/* The first goes at once; the second waits for its sendBy; the third, due earlier, takes both along. */
 	ASSERT_TRUE(link.sender.pushKeyframe(makeRecord(0, link.rng), 10ms, 10ms).ok());
 	at(10ms, 20ms);
 	EXPECT_EQ(datagramsCarrying(0), 1u);
-	ASSERT_TRUE(link.sender.pushKeyframe(makeRecord(2, link.rng), 20ms, 120ms).ok());
+	ASSERT_TRUE(link.sender.pushKeyframe(makeRecord(2, link.rng), 20ms, 150ms).ok());
 	at(20ms, 60ms);
-	ASSERT_TRUE(link.sender.pushKeyframe(makeRecord(4, link.rng), 60ms, 200ms).ok());
+	ASSERT_TRUE(link.sender.pushKeyframe(makeRecord(4, link.rng), 60ms, 120ms).ok());
 	at(60ms, 120ms);
 	EXPECT_EQ(datagramsCarrying(2), 0u);
 	EXPECT_GT(link.sender.nextWakeup(), 119ms);
@@ -1043,6 +1043,21 @@ TEST(SessionLink, AKeyframeWaitsUntilItsSendByAndNoLonger)
 	at(568ms, 700ms);
 	for (uint32_t f : { 0u, 2u, 4u, 6u, 8u })
 		EXPECT_TRUE(link.records.count(f)) << f;
+
+	/* With maxDelay the cap is maxDelay plus the lookahead: due 10 + 50 + 166.7 ms. */
+	sc.maxDelay = 50ms;
+	Link held(sc, {}, {}, {}, 53);
+	ASSERT_TRUE(held.sender.start(baseParams(), makeTexture(600, 54), 0us).ok());
+	for (SessionTime t = 0us; t < 10ms; t += 1ms)
+		held.step(t);
+	ASSERT_TRUE(held.sender.pushKeyframe(makeRecord(3, held.rng), 10ms, 10s).ok());
+	for (SessionTime t = 10ms; t < 400ms; t += 1ms) {
+		held.step(t);
+		const bool sent = !held.newFrames.empty();
+		EXPECT_EQ(sent, t >= 227ms) << t.count();
+		if (sent)
+			break;
+	}
 }
 
 TEST(SessionLink, HeldKeyframesSurviveTenPercentLoss)

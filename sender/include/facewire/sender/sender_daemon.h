@@ -43,10 +43,12 @@ struct SenderDaemonConfig {
 	/*
 	 * A keyframe decided early may wait as long as a keyframe a whole
 	 * lookahead after the one before it would (keyframeSlackFrames): it then
-	 * shares datagrams at no cost in latency. false: each waits maxDelay
-	 * from its decision.
+	 * shares datagrams at no cost in latency. Off by default: on the shared
+	 * clips it saved almost nothing, it leaves every held keyframe only the
+	 * receivers' jitter margin, and with maxDelay 0 it puts several records
+	 * in a datagram where the redundancy assumes one (docs/operations.md).
 	 */
-	bool lookaheadHold = true;
+	bool lookaheadHold = false;
 	/* Wire format 1 or 2; 0 = 2, or 1 in the secure mode (v2 sealing is not specified yet). */
 	int wireVersion = 0;
 	/*
