@@ -97,6 +97,9 @@ int main(int argc, char **argv)
 		       "or from the point numbered before it (chain, v1's)")
 		->transform(CLI::CheckedTransformer(sender::pointPredictionNames(), CLI::ignore_case));
 	app.add_option("--quant-step", cfg.stream.quantStep, "Coordinate step in pixels")->check(common::finiteRange(1.0 / 64, 8.0))->capture_default_str();
+	app.add_option("--coord-tolerance", cfg.stream.coordTolerance,
+		       "Send a coordinate up to this far (px) from where it was measured when that makes its record cheaper (0: the nearest step)")
+		->check(common::finiteRange(0.0, 8.0))->capture_default_str();
 	app.add_option("--texture-quality", cfg.stream.textureQuality, "Best quality of the base texture (every format), 1-100")->check(CLI::Range(1, 100))->capture_default_str();
 	app.add_option("--texture-format", textureFormat,
 		       "Base texture: avif, webp, jpeg, or auto (AVIF within a budget: --max-kbps or --texture-bytes; "

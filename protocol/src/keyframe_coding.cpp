@@ -97,6 +97,42 @@ CodedKeyframe codePredictive(const KeyframeRecord &record, const KeyframeRecord 
 	return c;
 }
 
+std::vector<int32_t> chooseWithinSlack(const KeyframeRecord &record, const KeyframeRecord &ref,
+				       PointPrediction prediction)
+{
+	const std::size_t n = record.coords.size();
+	if (record.low.size() != n || record.high.size() != n || ref.coords.size() != n || n < 2)
+		return record.coords;
+	const int64_t points = static_cast<int64_t>(n / 2);
+	int64_t sum[2] = { 0, 0 };
+	for (std::size_t i = 0; i < n; i++)
+		sum[i & 1] += int64_t{ record.coords[i] } - ref.coords[i];
+	int64_t t[2];
+	for (int a = 0; a < 2; a++)
+		t[a] = floorDiv(2 * sum[a] + points, 2 * points);
+
+	std::vector<int32_t> out = record.coords;
+	std::vector<int64_t> residual(n, 0);
+	auto choose = [&](std::size_t i, int64_t predictedResidual) {
+		const int64_t target = int64_t{ ref.coords[i] } + t[i & 1] + predictedResidual;
+		const int64_t lo = std::min<int64_t>(record.low[i], record.coords[i]);
+		const int64_t hi = std::max<int64_t>(record.high[i], record.coords[i]);
+		out[i] = static_cast<int32_t>(std::clamp(target, lo, hi));
+		residual[i] = int64_t{ out[i] } - ref.coords[i] - t[i & 1];
+	};
+	if (prediction == PointPrediction::Tree && n == 2 * kPredictionParent.size()) {
+		for (const uint8_t p : kPredictionOrder)
+			for (std::size_t a = 0; a < 2; a++) {
+				const int parent = kPredictionParent[p];
+				choose(2 * p + a, parent < 0 ? 0 : residual[2 * parent + a]);
+			}
+		return out;
+	}
+	for (std::size_t i = 0; i < n; i++)
+		choose(i, i < 2 ? 0 : residual[i - 2]);
+	return out;
+}
+
 bool predictiveInRange(const CodedKeyframe &coded)
 {
 	return std::all_of(coded.values.begin(), coded.values.end(), [](int32_t v) {

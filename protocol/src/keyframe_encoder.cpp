@@ -9,7 +9,7 @@
 namespace facewire::protocol {
 
 KeyframeEncoder::KeyframeEncoder(const KeyframeEncoderConfig &config)
-	: config_(config), active_(config.redundancy)
+	: config_(config), active_(config.redundancy), period_(config.intraPeriod)
 {
 }
 
@@ -48,6 +48,13 @@ std::optional<EncodeError> KeyframeEncoder::check(const KeyframeRecord &record) 
 	for (int32_t v : record.coords)
 		if (v < kCoordMin || v > kCoordMax)
 			return EncodeError::BadValue;
+	/* Slack is both bounds or none, around the coordinates and inside the wire's range. */
+	if (record.low.size() != record.high.size() || (!record.low.empty() && record.low.size() != record.coords.size()))
+		return EncodeError::BadValue;
+	for (std::size_t i = 0; i < record.low.size(); i++)
+		if (record.low[i] < kCoordMin || record.high[i] > kCoordMax || record.low[i] > record.coords[i] ||
+		    record.high[i] < record.coords[i])
+			return EncodeError::BadValue;
 	if (last_ && record.frame <= last_->frame)
 		return EncodeError::BadOrder;
 	if (record.model && !modelCodesValid(*record.model))
@@ -60,7 +67,7 @@ Result<KeyframeMessage, EncodeError> KeyframeEncoder::encode(const KeyframeRecor
 	if (const auto error = check(record))
 		return unexpected(*error);
 
-	const bool periodic = config_.intraPeriod != 0 && count_ % config_.intraPeriod == 0;
+	const bool periodic = period_ != 0 && count_ % period_ == 0;
 	const bool intra = !last_ || forceIntra_ || periodic;
 	KeyframeRecord kept = record;
 	CodedKeyframe coded;
@@ -70,10 +77,14 @@ Result<KeyframeMessage, EncodeError> KeyframeEncoder::encode(const KeyframeRecor
 			kept.model.reset();
 	}
 	if (!kept.model) {
-		coded = intra ? codeIntra(record) : codePredictive(record, *last_, config_.prediction);
+		if (!intra)
+			kept.coords = chooseWithinSlack(record, *last_, config_.prediction);
+		coded = intra ? codeIntra(kept) : codePredictive(kept, *last_, config_.prediction);
 		if (!intra && !predictiveInRange(coded))
-			coded = codeIntra(record);
+			coded = codeIntra(kept);
 	}
+	kept.low.clear();
+	kept.high.clear();
 
 	sent_.push_front(std::move(coded));
 	while (sent_.size() > config_.redundancy)

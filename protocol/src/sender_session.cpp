@@ -47,6 +47,8 @@ constexpr uint16_t kMinAutoFragment = 200;
 
 /* Reported loss below which the second redundant record is dropped (a loss every 50 datagrams). */
 constexpr double kLowLoss = 0.02;
+/* Up to this loss repairs keep chains whole, and periodic intra records may stretch (adaptIntraPeriod). */
+constexpr double kRepairedLoss = 0.05;
 /* Datagrams a loss sample must cover. */
 constexpr uint32_t kMinLossSample = 16;
 constexpr std::size_t kMaxUnicastLog = 4096;
@@ -58,6 +60,7 @@ SenderSession::SenderSession(const SenderConfig &config)
 	  encoder_(KeyframeEncoderConfig{ kSchemeDlib68Iris2Points, config.intraPeriod, config.redundancy,
 					  config.wireVersion == kVersion2 ? config.prediction : PointPrediction::Chain })
 {
+	stats_.intraPeriod = config.intraPeriod;
 }
 
 Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &params, std::vector<uint8_t> texture,
@@ -133,6 +136,9 @@ Result<SessionParams, EncodeError> SenderSession::start(const SessionParams &par
 	encoder_.reset();
 	encoder_.setRedundancy(config_.redundancy);
 	stats_.redundancy = config_.redundancy;
+	/* No peer has reported in this session yet. */
+	encoder_.setIntraPeriod(config_.intraPeriod);
+	stats_.intraPeriod = config_.intraPeriod;
 	lowLossSince_ = kNever;
 	keyframes_.clear();
 	sentGroups_.clear();
@@ -184,15 +190,20 @@ Result<std::size_t, EncodeError> SenderSession::pushKeyframe(const KeyframeRecor
 		return unexpected(EncodeError::BadOrder);
 	lastFrame_ = record.frame;
 	lastKeyframePushed_ = now;
-	if (record.frame == params_.baseFrame)
-		baseKeyframe_ = KeyframeMessage{ params_.pointCount, { codeIntra(record) } };
+	KeyframeRecord kept = record;
+	if (record.frame == params_.baseFrame) {
+		/* The repeats carry it intra: the stream must carry the same codes, whatever its coding. */
+		kept.low.clear();
+		kept.high.clear();
+		baseKeyframe_ = KeyframeMessage{ params_.pointCount, { codeIntra(kept) } };
+	}
 	SessionTime due = now + config_.maxDelay;
 	if (sendBy) {
 		/* max(): a v1 config's maxDelay is not range-checked, and clamp needs lo <= hi. */
 		const SessionTime cap = std::max(now, due + lookaheadTime());
 		due = std::clamp(*sendBy, now, cap);
 	}
-	keyframes_.push_back({ record, now, due });
+	keyframes_.push_back({ std::move(kept), now, due });
 	while (keyframes_.size() > std::max<std::size_t>(config_.keyframeQueue, 1)) {
 		keyframes_.erase(keyframes_.begin() + static_cast<std::ptrdiff_t>(thinningVictim()));
 		stats_.keyframesDropped++;
@@ -1265,8 +1276,45 @@ uint64_t SenderSession::unicastsBetween(uint64_t from, uint64_t to, PeerId excep
 	return n;
 }
 
+/*
+ * Periodic intra records are for receivers that cannot ask for one: while
+ * every handshaken one that reports repairs by sequence (and asks for an
+ * intra record when that fails) and none reports 5% loss or more, they
+ * come intraPeriodRepaired apart. With more loss, chains break faster than
+ * the one intra record a second that REQUESTs get. A unicast destination
+ * must be one of them: others' reports (anyone can handshake in plain
+ * mode) never stretch what a silent destination gets.
+ */
+void SenderSession::adaptIntraPeriod()
+{
+	bool anyReported = false;
+	bool allRepair = config_.repairHistory > 0 && config_.wireVersion == kVersion2 && !config_.groupDestination &&
+			 config_.intraPeriodRepaired != 0;
+	for (const auto &[id, peer] : peers_) {
+		if (peer.handshaken && peer.reported) {
+			anyReported = true;
+			allRepair = allRepair && peer.repairsSequences;
+		}
+		if (peer.handshaken && peer.measured && peer.loss >= kRepairedLoss)
+			allRepair = false;
+	}
+	if (destination_) {
+		const auto it = peers_.find(*destination_);
+		allRepair = allRepair && it != peers_.end() && it->second.handshaken && it->second.reported &&
+			    it->second.repairsSequences;
+	}
+	const unsigned period = anyReported && allRepair ? std::max(config_.intraPeriod, config_.intraPeriodRepaired)
+							 : config_.intraPeriod;
+	if (config_.intraPeriod == 0)
+		encoder_.setIntraPeriod(0);
+	else
+		encoder_.setIntraPeriod(period);
+	stats_.intraPeriod = encoder_.intraPeriod();
+}
+
 void SenderSession::adaptRedundancy(SessionTime now)
 {
+	adaptIntraPeriod();
 	if (!config_.adaptiveRedundancy)
 		return;
 	bool any = false, anyTexture = false, anyReported = false;

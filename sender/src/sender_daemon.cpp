@@ -594,8 +594,15 @@ proto::SessionTime SenderDaemon::sendBy(const Keyframe &k) const
 proto::KeyframeRecord SenderDaemon::keyframeRecord(const Keyframe &k)
 {
 	const uint32_t frame = static_cast<uint32_t>(k.frame);
-	if (!shapeCoder_)
-		return { frame, common::quantise(k.points, config_.stream.quantStep) };
+	if (!shapeCoder_) {
+		auto q = common::quantiseWithin(k.points, config_.stream.quantStep, config_.stream.coordTolerance);
+		proto::KeyframeRecord r{ frame, std::move(q.coords) };
+		if (config_.stream.coordTolerance > 0.0f) {
+			r.low = std::move(q.low);
+			r.high = std::move(q.high);
+		}
+		return r;
+	}
 	const proto::SessionTime t = now();
 	if (auto m = shapeCoder_->observe(k.points)) {
 		const std::size_t size = m->object.size();
@@ -737,6 +744,7 @@ void SenderDaemon::writeStats()
 	j["repairs_in_pass"] = s.repairsInPass;
 	j["redundancy"] = { { "now", s.redundancy }, { "most", config_.redundancy }, { "changes", s.redundancyChanges },
 			    { "reported_loss", s.reportedLoss } };
+	j["intra_period"] = s.intraPeriod;
 	j["max_kbps"] = config_.maxKbps;
 	j["max_window_bytes"] = s.maxWindowBytes;
 	j["link_split"] = linkSplitJson();

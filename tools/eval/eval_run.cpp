@@ -5,6 +5,7 @@
 #include "facewire/common/image_codec.h"
 
 #include <algorithm>
+#include <map>
 #include <chrono>
 #include <cmath>
 
@@ -207,6 +208,7 @@ common::Result<WireResult, std::string> sendOverWire(const ClipData &clip, const
 	WireSetup setup;
 	setup.session = sender::sessionParams(settings, clip.size, clip.fps, clip.baseFrame);
 	setup.quantStep = settings.quantStep;
+	setup.coordTolerance = settings.coordTolerance;
 	setup.prediction = settings.pointPrediction;
 	return transmit(setup, texture, keys);
 }
@@ -302,6 +304,25 @@ common::Result<ModeResult, std::string> runMode(const ClipData &clip, const Base
 	out.wireTotal = wireBytes(out.wire);
 	for (const auto &k : wire->keyframes)
 		out.keyframes.push_back(k.frame);
+	{
+		std::vector<double> errors;
+		std::map<int64_t, const common::FeatureVector *> sent;
+		for (const auto &k : keys)
+			sent[k.frame] = &k.points;
+		for (const auto &k : wire->keyframes) {
+			common::FeatureVector fv;
+			const auto it = sent.find(k.frame);
+			if (it == sent.end() || !common::dequantise(k.coords, options.stream.quantStep, fv))
+				continue;
+			for (std::size_t p = 0; p < fv.size(); ++p)
+				errors.push_back(std::hypot(fv[p].x - (*it->second)[p].x, fv[p].y - (*it->second)[p].y));
+		}
+		if (!errors.empty()) {
+			std::sort(errors.begin(), errors.end());
+			out.decodedErrorMax = errors.back();
+			out.decodedErrorP99 = errors[std::min(errors.size() - 1, errors.size() * 99 / 100)];
+		}
+	}
 
 	out.perFrame.reserve(clip.frames.size());
 	auto held = renderReceived(clip, options, *wire, [&](int64_t f, const cv::Mat &rendered) {

@@ -71,6 +71,8 @@ struct ModeResult {
 	std::vector<double> decisionNs;
 	std::vector<std::vector<uint8_t>> keyframeDatagrams;
 	int framesHeld = 0;
+	/* Each keyframe point as decoded against as measured (sent), px: the wire's rounding and slack. */
+	double decodedErrorP99 = 0, decodedErrorMax = 0;
 };
 
 using FrameCallback = std::function<void(int64_t frame, const cv::Mat &output)>;

@@ -14,6 +14,7 @@
 #include <spawn.h>
 #include <sys/wait.h>
 
+#include "facewire/common/finite_range.h"
 #include "facewire/common/log.h"
 #include "facewire/receiver/sink_factory.h"
 
@@ -84,6 +85,7 @@ json modeJson(const ModeResult &r)
 	j["keyframe_payload_bytes_mean"] =
 		r.wire.keyframeDatagrams ? static_cast<double>(r.wire.keyframeBytes) / static_cast<double>(r.wire.keyframeDatagrams) : 0.0;
 	j["frames_held"] = r.framesHeld;
+	j["decoded_point_error_px"] = { { "p99", r.decodedErrorP99 }, { "max", r.decodedErrorMax } };
 	return j;
 }
 
@@ -200,6 +202,9 @@ int main(int argc, char **argv)
 		->transform(CLI::CheckedTransformer(sender::pointPredictionNames(), CLI::ignore_case));
 	app.add_option("--quant-step", opt.stream.quantStep, "Quantisation step of coordinates in pixels")
 		->check(CLI::Range(1.0 / 64, 8.0))->capture_default_str();
+	app.add_option("--coord-tolerance", opt.stream.coordTolerance,
+		       "Send a coordinate up to this far (px) from where it was measured when that makes its record cheaper (0: the nearest step)")
+		->check(common::finiteRange(0.0, 8.0))->capture_default_str();
 	app.add_option("--selector", selectorName,
 		       "Keyframe selector: paper (Fig. 3 reversals), even (every N-th frame) or error-bounded "
 		       "(the receiver's interpolation kept within --max-error; N is its longest gap)")
@@ -389,6 +394,7 @@ int main(int argc, char **argv)
 		{ "threshold", rounded(opt.stream.selector.threshold) },
 		{ "threshold_mode", thresholdModeName(opt.stream.selector.mode) },
 		{ "quant_step", rounded(opt.stream.quantStep) },
+		{ "coord_tolerance", rounded(opt.stream.coordTolerance) },
 		{ "texture_quality", opt.stream.textureQuality },
 		{ "mesh", opt.mesh },
 		{ "smooth", opt.stream.smooth },

@@ -59,7 +59,12 @@ common::Result<WireResult, std::string> transmit(const WireSetup &setup, std::sp
 	for (const auto &k : keyframes) {
 		protocol::KeyframeRecord record;
 		record.frame = static_cast<uint32_t>(k.frame);
-		record.coords = common::quantise(k.points, setup.quantStep);
+		auto q = common::quantiseWithin(k.points, setup.quantStep, setup.coordTolerance);
+		record.coords = std::move(q.coords);
+		if (setup.coordTolerance > 0.0f) {
+			record.low = std::move(q.low);
+			record.high = std::move(q.high);
+		}
 		auto msg = encoder.encode(record);
 		if (!msg)
 			return common::unexpected(fmt::format("KEYFRAME {}: {}", k.frame, protocol::toString(msg.error())));

@@ -17,6 +17,7 @@ struct WireSetup {
 	/* What SESSION announces (sender::sessionParams), and the step coordinates are quantised with. */
 	protocol::SessionParams session;
 	float quantStep = 1.0f;
+	float coordTolerance = 0.0f;	/* StreamSettings::coordTolerance */
 	protocol::PointPrediction prediction = protocol::PointPrediction::Tree;
 };
 

@@ -1,5 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 /* Eq. 2 interpolation, quantisation and feature-vector helpers. */
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "facewire/common/interpolation.h"
@@ -76,6 +78,48 @@ TEST(Quantisation, RejectsWrongLength)
 	FeatureVector out;
 	std::vector<int32_t> shortCoords(10, 0);
 	EXPECT_FALSE(dequantise(shortCoords, 0.5f, out));
+}
+
+TEST(Quantisation, WithinATolerancePxEveryCodeIsCloseEnough)
+{
+	FeatureVector fv{};
+	for (std::size_t i = 0; i < fv.size(); ++i)
+		fv[i] = Point(10.0f + 0.37f * static_cast<float>(i), -3.0f - 0.61f * static_cast<float>(i));
+	const float step = 1.5f;
+	/* Below half a step: only the rounded code, as quantise() gives it. */
+	for (const float none : { 0.0f, 0.5f, 0.74f }) {
+		const auto r = quantiseWithin(fv, step, none);
+		EXPECT_EQ(r.coords, quantise(fv, step));
+		EXPECT_EQ(r.low, r.coords);
+		EXPECT_EQ(r.high, r.coords);
+	}
+	const float tolerance = 1.0f;
+	const auto r = quantiseWithin(fv, step, tolerance);
+	ASSERT_EQ(r.coords, quantise(fv, step));
+	std::size_t two = 0;
+	for (std::size_t i = 0; i < r.coords.size(); ++i) {
+		const double v = (i & 1) ? fv[i / 2].y : fv[i / 2].x;
+		ASSERT_LE(r.low[i], r.coords[i]);
+		ASSERT_GE(r.high[i], r.coords[i]);
+		for (int32_t c = r.low[i]; c <= r.high[i]; ++c)
+			EXPECT_LE(std::abs(c * step - v), tolerance + 1e-4) << i << " " << c;
+		/* The bounds are tight: one code further is too far. */
+		EXPECT_GT(std::abs((r.low[i] - 1) * step - v), tolerance - 1e-4);
+		EXPECT_GT(std::abs((r.high[i] + 1) * step - v), tolerance - 1e-4);
+		two += r.high[i] > r.low[i];
+	}
+	/* An interval 2/1.5 codes wide holds two codes a third of the time. */
+	EXPECT_GT(two, 20u);
+	EXPECT_LT(two, 80u);
+	/* Worked by hand: 10.0 / 1.5 = 6.67 rounds to 7, and 6 (9.0 px) is 1 px away too. */
+	FeatureVector one{};
+	one[0] = Point(10.0f, 10.4f);
+	const auto h = quantiseWithin(one, 1.5f, 1.0f);
+	EXPECT_EQ(h.coords[0], 7);
+	EXPECT_EQ(h.low[0], 6);
+	EXPECT_EQ(h.high[0], 7);
+	EXPECT_EQ(h.low[1], 7);	/* 10.4: 6 is 1.4 px away */
+	EXPECT_EQ(h.high[1], 7);
 }
 
 TEST(Landmarks, InterOcularDistanceAndBox)

@@ -118,8 +118,10 @@ struct Link {
 					/* The records it is the first to carry (a backlog shares a datagram). */
 					auto &fresh = newFrames[d->header.sequence];
 					for (const CodedKeyframe &c : std::get<KeyframeMessage>(d->message).records)
-						if (carried.insert(c.frame).second)
+						if (carried.insert(c.frame).second) {
 							fresh.push_back(c.frame);
+							intraCarried += c.coding == KeyframeCoding::Intra;
+						}
 				}
 			}
 			if (!o.to || *o.to == receiverId)
@@ -212,6 +214,7 @@ struct Link {
 	std::vector<uint32_t> keyframeSequences;	/* the stream's KEYFRAME datagrams (short ones: their low 16 bits) */
 	std::map<uint32_t, std::vector<uint32_t>> newFrames;	/* by those sequences: the frames each carried first */
 	std::set<uint32_t> carried;
+	std::size_t intraCarried = 0;	/* of those, intra records */
 	std::vector<std::pair<SessionTime, std::size_t>> keyframeLog;	/* the stream's KEYFRAME datagrams: when, wire bytes */
 	PeerId receiverId = kReceiver;	/* its address, as the sender knows it */
 };
@@ -1333,6 +1336,78 @@ TEST(SessionLinkV2, OneRecordPerDatagramAndLostKeyframesComeBackOnNack)
 }
 
 /*
+ * Periodic intra records are for receivers that cannot ask: while the
+ * receiver repairs by sequence and reports little loss they come 256
+ * records apart, and every keyframe still arrives; a receiver that does
+ * not repair, or reports 2% loss or more, gets them every 32.
+ */
+TEST(SessionLinkV2, PeriodicIntraRecordsStretchWhileEveryReceiverRepairs)
+{
+	std::size_t stretched = 0;
+	{
+		Link link(senderConfig(0x5e11), {}, { 0.01, 0, 0ms }, { 0.01, 0, 0ms }, 45);
+		link.sender.setDestination(link.receiverId);
+		ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 46), 0us).ok());
+		link.run(0us, 30s);
+		EXPECT_EQ(link.sender.stats().intraPeriod, 256u);
+		EXPECT_EQ(missingKeyframes(link), 0u);
+		EXPECT_EQ(link.receiver.stats().keyframesLost, 0u);
+		stretched = link.intraCarried;
+		/* 30 s of keyframes every 3 frames at 30 fps: 300 records, so 2 intra ones (and any REQUESTed). */
+		EXPECT_LE(stretched, 4u);
+		/* A restarted session knows no peer yet: back to every 32. */
+		link.sender.stop(30s);
+		ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 46), 30s).ok());
+		EXPECT_EQ(link.sender.stats().intraPeriod, 32u);
+	}
+	{
+		ReceiverConfig rc;
+		rc.sequenceRepair = false;
+		Link link(senderConfig(0x5e12), rc, { 0.01, 0, 0ms }, { 0.01, 0, 0ms }, 45);
+		link.sender.setDestination(link.receiverId);
+		ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 46), 0us).ok());
+		link.run(0us, 30s);
+		EXPECT_EQ(link.sender.stats().intraPeriod, 32u);
+		EXPECT_GE(link.intraCarried, 9u);
+		EXPECT_GT(link.intraCarried, stretched + 4);
+	}
+	{
+		Link link(senderConfig(0x5e13), {}, { 0.10, 0, 0ms }, { 0.10, 0, 0ms }, 45);
+		ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 46), 0us).ok());
+		link.run(0us, 30s);
+		EXPECT_EQ(link.sender.stats().intraPeriod, 32u);
+		EXPECT_EQ(missingKeyframes(link), 0u);
+	}
+	{
+		SenderConfig sc = senderConfig(0x5e14);
+		sc.intraPeriodRepaired = 0;
+		Link link(sc, {}, {}, {}, 45);
+		ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 46), 0us).ok());
+		link.run(0us, 10s);
+		EXPECT_EQ(link.sender.stats().intraPeriod, 32u);
+	}
+	{
+		/* To a group: members that cannot report are invisible, so no report stretches the period. */
+		SenderConfig sc = senderConfig(0x5e16);
+		sc.groupDestination = true;
+		Link link(sc, {}, {}, {}, 45);
+		ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 46), 0us).ok());
+		link.run(0us, 10s);
+		EXPECT_GT(link.sender.stats().handshakenPeers, 0u);
+		EXPECT_EQ(link.sender.stats().intraPeriod, 32u);
+	}
+	{
+		/* The receiver that repairs is not the destination, which says nothing: it gets every 32nd. */
+		Link link(senderConfig(0x5e15), {}, {}, {}, 45);
+		link.sender.setDestination(PeerId{ 0x7777 });
+		ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 46), 0us).ok());
+		link.run(0us, 10s);
+		EXPECT_GT(link.sender.stats().handshakenPeers, 0u);
+		EXPECT_EQ(link.sender.stats().intraPeriod, 32u);
+	}
+}
+
+/*
  * One record per datagram, pinned, through 10% loss down and up, reordering
  * and duplicates: repairs alone bring every keyframe (a repair or its NACK
  * lost is asked for again).
@@ -1442,6 +1517,7 @@ TEST(SessionLinkV2, RepairsStoppedByTheRateLimitGoOnWhereTheyStopped)
 {
 	SenderConfig sc = senderConfig(0x5e05);
 	sc.intraPeriod = 1;
+	sc.intraPeriodRepaired = 0;
 	sc.maxKbps = 20;
 	Link link(sc, {}, {}, {}, 47);
 	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 48), 0us).ok());
@@ -1524,6 +1600,7 @@ TEST(SessionLinkV2, ARepairOfAnOldKeyframeIsNotDeliveredAgain)
 	/* Intra records: an old one resolves without its reference, as the base frame's and every 32nd do. */
 	SenderConfig sc = senderConfig(0x5e07);
 	sc.intraPeriod = 1;
+	sc.intraPeriodRepaired = 0;
 	Link link(sc, {}, {}, {}, 51);
 	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 52), 0us).ok());
 	link.run(0us, 8s);

@@ -472,6 +472,7 @@ TEST(SessionThreats, GroupReportsNeverLowerRedundancyAndIntraIsCapped)
 	}
 	EXPECT_EQ(s.stats().handshakes, 1u);
 	EXPECT_EQ(s.stats().redundancy, c.redundancy);
+	EXPECT_EQ(s.stats().intraPeriod, c.intraPeriod);
 	EXPECT_GT(s.stats().intraRequestsIgnored, 0u);
 }
 

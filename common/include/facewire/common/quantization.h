@@ -20,6 +20,18 @@ inline constexpr int32_t kMaxQuantisedCoord = (1 << 20) - 1;
 
 std::vector<int32_t> quantise(const FeatureVector &fv, float step);
 
+/*
+ * The codes a coordinate may go as when it may be off by up to tolerance
+ * px: low[i] = ceil((v - tolerance) / step) and high[i] = floor((v +
+ * tolerance) / step), widened to take in coords[i] (quantise()'s), all
+ * clamped as quantise() clamps. A tolerance below step / 2 (0 too) leaves
+ * only the rounded code.
+ */
+struct QuantisedRange {
+	std::vector<int32_t> coords, low, high;
+};
+QuantisedRange quantiseWithin(const FeatureVector &fv, float step, float tolerance);
+
 /* The inverse; coords must hold 2 * kFeaturePointCount values (false otherwise). */
 bool dequantise(std::span<const int32_t> coords, float step, FeatureVector &out);
 

@@ -31,6 +31,17 @@ CodedKeyframe codePredictive(const KeyframeRecord &record, const KeyframeRecord 
 			     PointPrediction prediction = PointPrediction::Chain);
 
 /*
+ * The codes a PREDICTIVE record against ref sends for a record with slack
+ * (KeyframeRecord::low, high): in the order a decoder resolves them, each
+ * coordinate takes the code in [low, high] nearest to its prediction (the
+ * reference plus the mean translation of record.coords plus its parent's,
+ * or the previous point's, residual), so that most values come out 0. With
+ * no slack, or sizes that differ, record.coords as they are.
+ */
+std::vector<int32_t> chooseWithinSlack(const KeyframeRecord &record, const KeyframeRecord &ref,
+				       PointPrediction prediction);
+
+/*
  * The prediction tree of scheme 1's 70 points: each point's parent, -1 for
  * the root (point 33). Every parent comes before its children in
  * kPredictionOrder, the order a decoder adds the residuals up in.

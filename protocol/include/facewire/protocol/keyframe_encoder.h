@@ -35,7 +35,10 @@ public:
 	/*
 	 * The message to send for a new keyframe. BadOrder if its frame is not
 	 * after the previous one, BadValue for a wrong coordinate count, a
-	 * coordinate outside [kCoordMin, kCoordMax] or a bad config. A record
+	 * coordinate outside [kCoordMin, kCoordMax], slack (low, high) that is
+	 * not both or neither, not around the coordinates or out of that range,
+	 * or a bad config. A PREDICTIVE record with slack goes as the codes
+	 * chooseWithinSlack() picks, and last() holds those. A record
 	 * with model codes goes as a MODEL record (predicted from the previous
 	 * one's codes when it has those of the same model), or as POINTS when
 	 * its values do not fit the code; BadValue for a tag past kModelTags,
@@ -59,6 +62,10 @@ public:
 	void setRedundancy(unsigned records);
 	unsigned redundancy() const { return active_; }
 
+	/* Every period-th record intra from now on, in place of config().intraPeriod (0: only the first). */
+	void setIntraPeriod(unsigned period) { period_ = period; }
+	unsigned intraPeriod() const { return period_; }
+
 	/* The next record is intra, e.g. after the receiver reported a loss. */
 	void forceIntra() { forceIntra_ = true; }
 	/* Forget everything, as at session start. */
@@ -75,6 +82,7 @@ private:
 	uint64_t count_ = 0;
 	bool forceIntra_ = false;
 	unsigned active_;
+	unsigned period_;
 };
 
 } /* namespace facewire::protocol */

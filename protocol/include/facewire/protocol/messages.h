@@ -113,6 +113,13 @@ struct KeyframeRecord {
 	uint32_t frame = 0;
 	std::vector<int32_t> coords;
 	std::optional<KeyframeModelCodes> model{};
+	/*
+	 * Sender side, optional: coordinate i may go as any code in
+	 * [low[i], high[i]] (coords[i] within), and a PREDICTIVE record takes
+	 * the one its prediction makes cheapest (chooseWithinSlack). Both empty:
+	 * exactly coords. They never travel.
+	 */
+	std::vector<int32_t> low{}, high{};
 
 	bool operator==(const KeyframeRecord &) const = default;
 };

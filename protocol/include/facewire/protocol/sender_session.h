@@ -71,6 +71,14 @@ struct SenderConfig {
 	/* A lower redundancy is taken only after the loss stayed low this long; a higher one at once. */
 	SessionTime redundancyHold = std::chrono::seconds(3);
 	unsigned intraPeriod = 32;
+	/*
+	 * The intra period while every handshaken receiver that reports repairs
+	 * by sequence and none reports 5% loss or more (v2, not to a group): one
+	 * that misses a reference asks for an intra record (REQUEST), so the
+	 * periodic ones are only for a receiver that cannot ask. 0: intraPeriod
+	 * always.
+	 */
+	unsigned intraPeriodRepaired = 256;
 	/* SESSION to the stream destination this often, for receivers that join late. */
 	SessionTime sessionRepeat = std::chrono::seconds(1);
 	/* The repeat interval once a handshaken peer exists (it asks when it needs SESSION). */
@@ -211,6 +219,7 @@ struct SenderStats {
 		uint64_t header = 0, fixed = 0, newRecords = 0, redundant = 0;
 	} keyframeParts;
 	unsigned redundancy = 0;		/* records per KEYFRAME datagram now */
+	unsigned intraPeriod = 0;		/* records per periodic intra one now (0: only the first) */
 	uint64_t redundancyChanges = 0;
 	double reportedLoss = 0;		/* the worst handshaken receiver's, smoothed */
 	std::size_t maxWindowBytes = 0;		/* the busiest 1 s on the wire (with maxKbps) */
@@ -427,6 +436,7 @@ private:
 	void onLossReport(PeerId id, Peer &p, const Heartbeat &h, SessionTime now);
 	Heartbeat heartbeat() const;
 	void adaptRedundancy(SessionTime now);
+	void adaptIntraPeriod();
 
 	SenderConfig config_;
 	SenderStats stats_;

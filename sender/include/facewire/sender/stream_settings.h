@@ -25,6 +25,13 @@ struct StreamSettings {
 	 * and each halving of the step costs 1 bit per coordinate, 140 a keyframe.
 	 */
 	float quantStep = 1.0f;
+	/*
+	 * A coordinate may be sent up to this far from where it was measured
+	 * (px), not only rounded to the nearest step: a PREDICTIVE record then
+	 * takes the codes its prediction makes cheapest (protocol's
+	 * chooseWithinSlack). 0, or below quantStep / 2: the nearest step.
+	 */
+	float coordTolerance = 0.0f;
 	/* Wire v2: PREDICTIVE records tree-predicted (docs/protocol.md 11.17); v1 always chains. */
 	protocol::PointPrediction pointPrediction = protocol::PointPrediction::Tree;
 	/* JPEG quality of the base texture; 85 keeps a 512x512 face at ~20-35 KB. */
