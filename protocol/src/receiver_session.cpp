@@ -700,8 +700,8 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 	if (!r) {
 		if (r.error() == DecodeError::MissingReference) {
 			stats_.missingReference++;
-			if (repairingSequences() && !lostSequences_.empty()) {
-				/* The reference may be in a datagram we asked for: try again when something resolves. */
+			if (trackingLosses() && !lostSequences_.empty()) {
+				/* The reference may be in a datagram we asked (or will ask) for: try again when something resolves. */
 				if (awaiting_.empty())
 					awaitingSince_ = now;
 				awaiting_.push_back({ m, behind });
@@ -731,7 +731,7 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 				       !decoder_.find(c.frame) && !wasDelivered(c.frame);
 			});
 		};
-		if (partial(m) && repairingSequences() && !lostSequences_.empty() && awaiting_.size() < kMaxAwaiting) {
+		if (partial(m) && trackingLosses() && !lostSequences_.empty() && awaiting_.size() < kMaxAwaiting) {
 			if (awaiting_.empty())
 				awaitingSince_ = now;
 			awaiting_.push_back({ m, behind });
@@ -775,7 +775,7 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 	 * Frames older than every record of this datagram can no longer come by
 	 * redundancy; a repair may still bring them within sequenceRepairWait.
 	 */
-	const bool repairing = repairingSequences();
+	const bool repairing = trackingLosses();
 	for (auto it = known_.begin(); it != known_.end() && (it->first < oldest || known_.size() > kMaxKnownFrames);) {
 		const bool settled = it->second.resolved || decoder_.find(it->first);
 		if (!settled && repairing && known_.size() <= kMaxKnownFrames && now - it->second.since < config_.sequenceRepairWait) {
@@ -852,16 +852,21 @@ bool ReceiverSession::wasDelivered(uint32_t frame) const
 	return delivered_.count(frame) || (delivered_.size() >= kMaxDelivered && frame < *delivered_.begin());
 }
 
+bool ReceiverSession::trackingLosses() const
+{
+	return config_.sequenceRepair && config_.returnPath && tracking_ && active_ && v2_;
+}
+
 bool ReceiverSession::repairingSequences() const
 {
-	return config_.sequenceRepair && config_.returnPath && tracking_ && active_ && v2_ && tokenSent_;
+	return trackingLosses() && tokenSent_;
 }
 
 void ReceiverSession::gaveUp(uint32_t from, uint32_t to, SessionTime now)
 {
 	(void)now;
 	const int32_t gap = distance(from, to);
-	if (gap <= 0 || !repairingSequences() || static_cast<std::size_t>(gap) > kMaxLostSequences)
+	if (gap <= 0 || !trackingLosses() || static_cast<std::size_t>(gap) > kMaxLostSequences)
 		return;
 	for (uint32_t s = from; s != to; s++)
 		lostSequences_.push_back({ s, 0, SessionTime{ INT64_MIN / 2 } });
@@ -1016,7 +1021,7 @@ ReceiverPoll ReceiverSession::poll(SessionTime now)
 	ReceiverPoll out;
 	flushHeld(now, out.events, false);
 	/* A reference that no repair brought: the chain waits for an intra record instead. */
-	if (!awaiting_.empty() && (now - awaitingSince_ >= config_.sequenceRepairWait || !repairingSequences() ||
+	if (!awaiting_.empty() && (now - awaitingSince_ >= config_.sequenceRepairWait || !trackingLosses() ||
 				   lostSequences_.empty())) {
 		stats_.sequenceRepairsAbandoned += awaiting_.size();
 		awaiting_.clear();

@@ -59,6 +59,7 @@ struct Impairment {
 	double loss = 0;
 	double duplicate = 0;
 	SessionTime maxJitter{ 0 };	/* uniform extra delay: reorders */
+	SessionTime delay{ 5000 };	/* one way, before the jitter */
 };
 
 /* One direction of the link: datagrams in flight with their arrival times. */
@@ -75,7 +76,7 @@ public:
 		const int copies = u(rng_) < imp_.duplicate ? 2 : 1;
 		for (int c = 0; c < copies; c++) {
 			const auto jitter = SessionTime(imp_.maxJitter.count() ? rng_() % imp_.maxJitter.count() : 0);
-			flight_.emplace(now + 5ms + jitter, bytes);
+			flight_.emplace(now + imp_.delay + jitter, bytes);
 		}
 	}
 	/* Everything that has arrived by now, in arrival order. */
@@ -125,7 +126,7 @@ struct Link {
 				}
 			}
 			if (!o.to || *o.to == receiverId)
-				if (receiverOn)
+				if (receiverOn && !(dropDown && dropDown(o.bytes)))
 					downPipe.send(std::move(o.bytes), now);
 		}
 		for (auto &bytes : downPipe.arrived(now)) {
@@ -192,6 +193,7 @@ struct Link {
 	Pipe downPipe, upPipe;
 	std::mt19937 rng;
 	bool receiverOn = true;
+	std::function<bool(const std::vector<uint8_t> &)> dropDown;	/* datagrams the down pipe loses for sure */
 	int64_t periodMs = 100;
 	uint32_t nextFrame = 0;
 	std::map<uint32_t, KeyframeRecord> pushed;
@@ -1441,6 +1443,42 @@ TEST(SessionLinkV2, WithoutRepairsOneRecordLosesKeyframes)
 	link.run(0us, 40s);
 	EXPECT_GT(missingKeyframes(link), 10u);
 	EXPECT_EQ(link.sender.stats().sequenceRepairs, 0u);
+}
+
+/*
+ * A keyframe lost while the handshake is still going (a slow return path)
+ * is NACKed once it is done and comes back, and with it every record that
+ * was waiting for it as a reference. CI caught the receiver forgetting such
+ * losses: the chain then waited for an intra record that came too late.
+ */
+TEST(SessionLinkV2, AKeyframeLostBeforeTheHandshakeIsRepairedAfterIt)
+{
+	SenderConfig sc = senderConfig(0x5e04);
+	sc.redundancy = 1;
+	sc.adaptiveRedundancy = false;
+	Link link(sc, {}, { 0, 0, 0ms }, { 0, 0, 0ms, 500ms }, 45);
+	/* Its first copy only: the repair must get through. */
+	link.dropDown = [dropped = false](const std::vector<uint8_t> &bytes) mutable {
+		auto d = decodeDatagram(bytes);
+		const bool first = !dropped && d && std::holds_alternative<KeyframeMessage>(d->message) &&
+				   std::get<KeyframeMessage>(d->message).records.front().frame == 3;
+		dropped = dropped || first;
+		return first;
+	};
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 46), 0us).ok());
+	link.run(0us, 400ms);
+	/* Lost, and the receiver cannot ask yet: the sender has not handshaken it. */
+	ASSERT_TRUE(link.pushed.count(3));
+	EXPECT_FALSE(link.records.count(3));
+	EXPECT_EQ(link.sender.stats().handshakes, 0u);
+	link.run(400ms, 10s);
+	EXPECT_EQ(link.sender.stats().handshakes, 1u);
+	EXPECT_EQ(missingKeyframes(link), 0u);
+	EXPECT_TRUE(link.records.count(3));
+	EXPECT_EQ(link.records[3], link.pushed[3]);
+	EXPECT_GT(link.receiver.stats().keyframesRepaired, 0u);
+	EXPECT_EQ(link.receiver.stats().sequenceRepairsAbandoned, 0u);
+	EXPECT_EQ(link.receiver.stats().keyframesLost, 0u);
 }
 
 /*

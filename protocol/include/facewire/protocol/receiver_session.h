@@ -311,7 +311,13 @@ private:
 	/* Resolved records of m: counted, anchored, marked known, delivered (or kept until the SESSION); how many were new. */
 	std::size_t accept(const KeyframeMessage &m, std::vector<KeyframeRecord> records, bool repaired, SessionTime now,
 			   std::vector<ReceiverEvent> &events);
-	/* Sequence repair: on, and the sender will serve us (it has our token, the stream is v2). */
+	/*
+	 * Sequence repair: on, for a v2 stream whose SESSION we hold. Losses count
+	 * from then on, even before the handshake: keyframes lost while it goes
+	 * are NACKed once it is done (found in CI, under TSan).
+	 */
+	bool trackingLosses() const;
+	/* ... and the sender will serve us: it has our token. */
 	bool repairingSequences() const;
 	/* Delivered this session, or older than every frame remembered as delivered. */
 	bool wasDelivered(uint32_t frame) const;
