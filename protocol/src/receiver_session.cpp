@@ -700,6 +700,7 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 	if (!r) {
 		if (r.error() == DecodeError::MissingReference) {
 			stats_.missingReference++;
+			wakeQuietSequences();
 			if (trackingLosses() && !lostSequences_.empty()) {
 				/* The reference may be in a datagram we asked (or will ask) for: try again when something resolves. */
 				if (awaiting_.empty())
@@ -731,7 +732,10 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 				       !decoder_.find(c.frame) && !wasDelivered(c.frame);
 			});
 		};
-		if (partial(m) && trackingLosses() && !lostSequences_.empty() && awaiting_.size() < kMaxAwaiting) {
+		const bool waits = partial(m);
+		if (waits)
+			wakeQuietSequences();
+		if (waits && trackingLosses() && !lostSequences_.empty() && awaiting_.size() < kMaxAwaiting) {
 			if (awaiting_.empty())
 				awaitingSince_ = now;
 			awaiting_.push_back({ m, behind });
@@ -763,12 +767,16 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 		/*
 		 * Nothing we know of is missing: the numbers already asked for were
 		 * answered, or were not keyframes (a repair comes in a datagram of
-		 * its own, so their own numbers never come).
+		 * its own, so their own numbers never come), or were keyframes that
+		 * nothing has named yet, whose repair was lost: those go quiet, not
+		 * away, until a missing reference wakes them (found in CI under TSan:
+		 * forgotten, they broke the chain until an intra record).
 		 */
 		if (awaiting_.empty() && std::none_of(known_.begin(), known_.end(), [&](const auto &k) {
 			    return !k.second.resolved && !decoder_.find(k.first);
 		    }))
-			std::erase_if(lostSequences_, [](const LostSequence &l) { return l.nacks > 0; });
+			for (LostSequence &l : lostSequences_)
+				l.quiet = l.quiet || l.nacks > 0;
 	}
 
 	/*
@@ -874,18 +882,25 @@ void ReceiverSession::gaveUp(uint32_t from, uint32_t to, SessionTime now)
 		lostSequences_.pop_front();
 }
 
-/* The lost numbers due a NACK, as offsets from the oldest of them; those out of NACKs are dropped. */
+void ReceiverSession::wakeQuietSequences()
+{
+	for (LostSequence &l : lostSequences_)
+		l.quiet = false;
+}
+
+/* The lost numbers due a NACK, as offsets from the oldest of them; those out of NACKs (or long quiet) are dropped. */
 std::optional<Nack> ReceiverSession::dueSequenceNack(SessionTime now)
 {
 	std::erase_if(lostSequences_, [&](const LostSequence &l) {
-		return l.nacks >= config_.maxSequenceNacks && now - l.nackedAt >= config_.sequenceNackRetry;
+		return (l.nacks >= config_.maxSequenceNacks && now - l.nackedAt >= config_.sequenceNackRetry) ||
+		       (l.quiet && now - l.nackedAt >= config_.sequenceRepairWait);
 	});
 	if (now - lastSequenceNack_ < config_.sequenceNackInterval)
 		return std::nullopt;
 	std::optional<uint32_t> base;
 	Nack n{ 0, {}, kNackSequence };
 	for (LostSequence &l : lostSequences_) {
-		if (l.nacks >= config_.maxSequenceNacks || now - l.nackedAt < config_.sequenceNackRetry)
+		if (l.quiet || l.nacks >= config_.maxSequenceNacks || now - l.nackedAt < config_.sequenceNackRetry)
 			continue;
 		if (!base)
 			base = l.sequence;
@@ -1192,7 +1207,8 @@ SessionTime ReceiverSession::nextWakeup() const
 		t = std::min(t, awaitingSince_ + config_.sequenceRepairWait);
 	if (repairingSequences())
 		for (const LostSequence &l : lostSequences_)
-			t = std::min(t, std::max(l.nackedAt + config_.sequenceNackRetry, lastSequenceNack_ + config_.sequenceNackInterval));
+			if (!l.quiet)
+				t = std::min(t, std::max(l.nackedAt + config_.sequenceNackRetry, lastSequenceNack_ + config_.sequenceNackInterval));
 	if (active_ && tokenSent_ && (!texture_.complete() || modelWanted()))
 		t = std::min(t, std::max(lastNack_, lastNackCheck_) + config_.nackInterval);
 	if (active_ && tokenSent_ && wantModel_ && modelWanted())

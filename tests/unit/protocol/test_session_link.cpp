@@ -68,7 +68,7 @@ class Pipe
 public:
 	Pipe(Impairment imp, uint32_t seed) : imp_(imp), rng_(seed) {}
 
-	void send(std::vector<uint8_t> bytes, SessionTime now)
+	void send(std::vector<uint8_t> bytes, SessionTime now, SessionTime extra = SessionTime{ 0 })
 	{
 		std::uniform_real_distribution<double> u(0, 1);
 		if (u(rng_) < imp_.loss)
@@ -76,7 +76,7 @@ public:
 		const int copies = u(rng_) < imp_.duplicate ? 2 : 1;
 		for (int c = 0; c < copies; c++) {
 			const auto jitter = SessionTime(imp_.maxJitter.count() ? rng_() % imp_.maxJitter.count() : 0);
-			flight_.emplace(now + imp_.delay + jitter, bytes);
+			flight_.emplace(now + imp_.delay + extra + jitter, bytes);
 		}
 	}
 	/* Everything that has arrived by now, in arrival order. */
@@ -126,8 +126,10 @@ struct Link {
 				}
 			}
 			if (!o.to || *o.to == receiverId)
-				if (receiverOn && !(dropDown && dropDown(o.bytes)))
-					downPipe.send(std::move(o.bytes), now);
+				if (receiverOn && !(dropDown && dropDown(o.bytes))) {
+					const SessionTime extra = delayDown ? delayDown(o.bytes) : SessionTime{ 0 };
+					downPipe.send(std::move(o.bytes), now, extra);
+				}
 		}
 		for (auto &bytes : downPipe.arrived(now)) {
 			/* Frame numbers some arriving datagram named: only those can be counted lost. */
@@ -194,6 +196,7 @@ struct Link {
 	std::mt19937 rng;
 	bool receiverOn = true;
 	std::function<bool(const std::vector<uint8_t> &)> dropDown;	/* datagrams the down pipe loses for sure */
+	std::function<SessionTime(const std::vector<uint8_t> &)> delayDown;	/* and how much longer it takes some */
 	int64_t periodMs = 100;
 	uint32_t nextFrame = 0;
 	std::map<uint32_t, KeyframeRecord> pushed;
@@ -1479,6 +1482,51 @@ TEST(SessionLinkV2, AKeyframeLostBeforeTheHandshakeIsRepairedAfterIt)
 	EXPECT_GT(link.receiver.stats().keyframesRepaired, 0u);
 	EXPECT_EQ(link.receiver.stats().sequenceRepairsAbandoned, 0u);
 	EXPECT_EQ(link.receiver.stats().keyframesLost, 0u);
+}
+
+/*
+ * A lost keyframe that nothing names yet, whose repair is lost too: when the
+ * next records resolve, its number goes quiet rather than away, and the
+ * record that finally names it (here late, reordered) wakes it. Found in CI
+ * under TSan: forgotten, the number was never asked for again, and the
+ * chain waited for an intra record.
+ */
+TEST(SessionLinkV2, ALostRepairIsAskedForAgainWhenItsFrameIsNamedLate)
+{
+	SenderConfig sc = senderConfig(0x5e05);
+	sc.redundancy = 1;
+	sc.adaptiveRedundancy = false;
+	/* 0 intra, 3 from 0, 6 from 3, 9 intra, 12 from 9, ...: 9 and 12 resolve without naming 3. */
+	sc.intraPeriod = 3;
+	sc.intraPeriodRepaired = 0;
+	Link link(sc, {}, { 0, 0, 0ms }, { 0, 0, 0ms }, 47);
+	auto carries = [](const std::vector<uint8_t> &bytes, uint32_t frame) {
+		auto d = decodeDatagram(bytes);
+		if (!d || !std::holds_alternative<KeyframeMessage>(d->message))
+			return false;
+		const auto &records = std::get<KeyframeMessage>(d->message).records;
+		return std::any_of(records.begin(), records.end(), [&](const CodedKeyframe &c) { return c.frame == frame; });
+	};
+	/* Frame 3's first copy and its first repair are lost; frame 6's first copy comes 800 ms late. */
+	link.dropDown = [&, copies = 0](const std::vector<uint8_t> &bytes) mutable {
+		return carries(bytes, 3) && ++copies <= 2;
+	};
+	link.delayDown = [&, first = true](const std::vector<uint8_t> &bytes) mutable {
+		const bool late = first && carries(bytes, 6);
+		first = first && !late;
+		return late ? SessionTime{ 800ms } : SessionTime{ 0 };
+	};
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 48), 0us).ok());
+	/* The handshake first: keyframes from 2 s on. */
+	link.run(0us, 2s, false);
+	ASSERT_EQ(link.sender.stats().handshakes, 1u);
+	link.run(2s, 10s);
+	EXPECT_EQ(missingKeyframes(link), 0u);
+	ASSERT_TRUE(link.pushed.count(3) && link.pushed.count(6));
+	EXPECT_TRUE(link.records.count(3));
+	EXPECT_TRUE(link.records.count(6));
+	EXPECT_EQ(link.receiver.stats().sequenceRepairsAbandoned, 0u);
+	EXPECT_GE(link.sender.stats().sequenceRepairs, 2u);
 }
 
 /*

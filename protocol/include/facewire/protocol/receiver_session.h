@@ -323,6 +323,8 @@ private:
 	bool wasDelivered(uint32_t frame) const;
 	/* The numbers [from, to) were given up on. */
 	void gaveUp(uint32_t from, uint32_t to, SessionTime now);
+	/* A reference is missing: the quiet numbers may have been its datagram after all. */
+	void wakeQuietSequences();
 	std::optional<Nack> dueSequenceNack(SessionTime now);
 	void onFragment(const TextureFragment &f, SessionTime now, std::vector<ReceiverEvent> &events);
 	/* The one place a datagram leaves: to `peer`, within `budget` until it is validated. */
@@ -398,6 +400,12 @@ private:
 		uint32_t sequence = 0;
 		uint8_t nacks = 0;
 		SessionTime nackedAt{ INT64_MIN / 2 };
+		/*
+		 * NACKed, and then nothing known was missing: not asked for again
+		 * unless a reference turns out missing within sequenceRepairWait
+		 * (its repair may have been lost while nothing named its frame yet).
+		 */
+		bool quiet = false;
 	};
 	std::deque<LostSequence> lostSequences_;
 	std::optional<uint32_t> newestNamed_;	/* the newest frame a KEYFRAME's newest record named */
