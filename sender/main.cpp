@@ -19,7 +19,7 @@ int main(int argc, char **argv)
 {
 	sender::SenderDaemonConfig cfg;
 	std::string thresholdMode = "px", logLevel = "info", cameraSize, cameraFormat;
-	std::string selectorName = "paper", maxError;
+	std::string selectorName = "paper", maxError, operatingPoint = "auto";
 	std::string textureFormat = "auto";
 	double cameraFps = 0;
 	bool listDevices = false;
@@ -84,6 +84,12 @@ int main(int argc, char **argv)
 	app.add_option("--stats-json", cfg.statsJson, "Write counters here at exit");
 	app.add_option("--stats-interval", cfg.statsIntervalSeconds, "Seconds between stats lines in the log (0: none)")
 		->check(common::finiteNonNegative())->capture_default_str();
+	app.add_option("--operating-point", operatingPoint,
+		       "Keyframe stream: paper (the paper's selector, N 5, 1 px steps), thin (error-bounded, N 7, 14 px, "
+		       "1.5 px steps, 1 px slack: about 0.6 of the bits) or auto (thin below 12 kbit/s of --max-kbps). "
+		       "-N, --selector, --max-error, --quant-step and --coord-tolerance given by hand win")
+		->check(CLI::IsMember({ "auto", "paper", "thin" }))
+		->capture_default_str();
 	app.add_option("--lookahead,-N", cfg.stream.selector.lookahead, "Predictive frames N")->check(CLI::Range(1, 64))->capture_default_str();
 	app.add_option("--threshold,-t", cfg.stream.selector.threshold, "Reversal threshold")->check(common::finiteRange(1e-9, 1e9))->capture_default_str();
 	app.add_option("--selector", selectorName,
@@ -156,6 +162,20 @@ int main(int argc, char **argv)
 		cfg.camera.pixelFormat = common::kFourccNv12;
 	else if (cameraFormat == "mjpeg")
 		cfg.camera.pixelFormat = common::kFourccMjpeg;
+	/* The operating point fills in what was not given, on the command line or in --config. */
+	const auto point = sender::operatingPointFromFlag(operatingPoint, cfg.maxKbps);
+	if (!point) {
+		fmt::print(stderr, "facewire-sender: {}\n", point.error());
+		return sender::kSenderExitUsage;
+	}
+	sender::GivenFlags given;
+	given.lookahead = app.count("--lookahead") > 0;
+	given.selector = app.count("--selector") > 0;
+	given.maxError = app.count("--max-error") > 0;
+	given.quantStep = app.count("--quant-step") > 0;
+	given.coordTolerance = app.count("--coord-tolerance") > 0;
+	sender::fillFromOperatingPoint(*point, given, cfg.stream, selectorName, maxError);
+	cfg.operatingPoint = *point;
 	cfg.stream.selector.mode = thresholdMode == "px" ? common::ThresholdMode::Pixels : common::ThresholdMode::InterOcular;
 	/* After --quant-step: the error-bounded selector models the stream's rounding. */
 	auto selector = sender::selectorFromFlags(cfg.stream, selectorName, maxError);

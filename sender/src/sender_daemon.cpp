@@ -275,6 +275,14 @@ int SenderDaemon::setUp()
 		       ? fmt::format(", {} kbit/s, keyframes share datagrams for up to {} ms", config_.maxKbps,
 				     std::chrono::duration_cast<std::chrono::milliseconds>(sessionConfig_.maxDelay).count())
 		       : std::string());
+	const common::SelectorConfig &sel = config_.stream.selector;
+	FW_LOG(Analysis, info, "keyframes: {} point, {} selector, N = {}{}, {} px steps, {} px slack",
+	       operatingPointName(config_.operatingPoint), selectorKindName(sel.kind), sel.lookahead,
+	       sel.kind == common::SelectorKind::ErrorBounded
+		       ? fmt::format(", bound {}{}", sel.errorUnit == common::ThresholdMode::Pixels ? sel.maxError : sel.maxError * 100,
+				     sel.errorUnit == common::ThresholdMode::Pixels ? " px" : "% of the eyes' distance")
+		       : std::string(),
+	       config_.stream.quantStep, config_.stream.coordTolerance);
 	return kSenderExitOk;
 }
 
@@ -745,6 +753,7 @@ void SenderDaemon::writeStats()
 	j["redundancy"] = { { "now", s.redundancy }, { "most", config_.redundancy }, { "changes", s.redundancyChanges },
 			    { "reported_loss", s.reportedLoss } };
 	j["intra_period"] = s.intraPeriod;
+	j["operating_point"] = operatingPointName(config_.operatingPoint);
 	j["max_kbps"] = config_.maxKbps;
 	j["max_window_bytes"] = s.maxWindowBytes;
 	j["link_split"] = linkSplitJson();

@@ -62,6 +62,46 @@ const char *selectorKindName(common::SelectorKind kind)
 	return "paper";
 }
 
+OperatingPointFlags operatingPointFlags(OperatingPoint point)
+{
+	const StreamSettings paper;
+	if (point == OperatingPoint::Thin)
+		return { 7, "error-bounded", "14px", 1.5f, 1.0f };
+	return { paper.selector.lookahead, "paper", "", paper.quantStep, paper.coordTolerance };
+}
+
+common::Result<OperatingPoint, std::string> operatingPointFromFlag(std::string_view name, double maxKbps)
+{
+	if (name == "paper")
+		return OperatingPoint::Paper;
+	if (name == "thin")
+		return OperatingPoint::Thin;
+	if (name == "auto")
+		return maxKbps > 0 && maxKbps < kThinPointBelowKbps ? OperatingPoint::Thin : OperatingPoint::Paper;
+	return common::unexpected(fmt::format("--operating-point {}: expected auto, paper or thin", name));
+}
+
+const char *operatingPointName(OperatingPoint point)
+{
+	return point == OperatingPoint::Thin ? "thin" : "paper";
+}
+
+void fillFromOperatingPoint(OperatingPoint point, const GivenFlags &given, StreamSettings &settings,
+			    std::string &selector, std::string &maxError)
+{
+	const OperatingPointFlags f = operatingPointFlags(point);
+	if (!given.lookahead)
+		settings.selector.lookahead = f.lookahead;
+	if (!given.selector)
+		selector = f.selector;
+	if (!given.maxError)
+		maxError = f.maxError;
+	if (!given.quantStep)
+		settings.quantStep = f.quantStep;
+	if (!given.coordTolerance)
+		settings.coordTolerance = f.coordTolerance;
+}
+
 protocol::SessionParams sessionParams(const StreamSettings &settings, cv::Size size, double fps, int64_t baseFrame)
 {
 	protocol::SessionParams p;

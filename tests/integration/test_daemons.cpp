@@ -235,6 +235,7 @@ TEST(Daemons, BadArgumentsAreClearErrors)
 	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--texture-repeat", "-1" }), 2);
 	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--texture-repeat", "0.001" }), 2);
 	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--max-delay-ms", "1001" }), 2);
+	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--operating-point", "fast" }), 2);
 	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--wire-version", "3" }), 2);
 	/* The secure mode speaks v1 until sealing v2 is specified: asking for v2 with a key is a usage error. */
 	EXPECT_EQ(code("facewire-sender", { "--input", "x.mp4", "--dest", "udp://127.0.0.1:9", "--key-env", "FACEWIRE_TEST_KEY",
@@ -449,6 +450,8 @@ TEST(Daemons, FourKbitLinkShowsACoarseTextureFirst)
 	ASSERT_EQ(r.senderCode, 0);
 	ASSERT_EQ(r.receiverCode, 0);
 	const json tx = readJson(txStats);
+	/* Below 12 kbit/s the keyframes take the thin point unless told otherwise. */
+	EXPECT_EQ(tx["operating_point"], "thin");
 	EXPECT_LE(tx["max_window_bytes"].get<int>(), 500);
 	EXPECT_EQ(tx["texture"]["layers"].get<int>(), 2) << tx["texture"].dump();
 	EXPECT_LE(tx["texture"]["first_layer_bytes"].get<int>(), 500);
@@ -495,6 +498,8 @@ TEST(Daemons, SixteenKbitLinkTextureInSecondsKeyframesKeepFlowing)
 	ASSERT_EQ(r.receiverCode, 0);
 	const json tx = readJson(txStats);
 	ASSERT_TRUE(tx.contains("max_window_bytes")) << tx.dump();
+	/* From 12 kbit/s up the paper's keyframes: the thin point's 70 ms would buy only a second of texture. */
+	EXPECT_EQ(tx["operating_point"], "paper");
 	/* Never over 16 kbit/s (2000 bytes in any second, UDP/IP headers counted). */
 	EXPECT_LE(tx["max_window_bytes"].get<int>(), 2000);
 	EXPECT_EQ(tx["keyframes_dropped"].get<int>(), 0);

@@ -180,7 +180,7 @@ int main(int argc, char **argv)
 {
 	EvalOptions opt;
 	std::string thresholdMode = "px";
-	std::string selectorName = "paper", maxError;
+	std::string selectorName = "paper", maxError, operatingPoint = "paper";
 	std::string textureFormat = "auto";
 	std::string logLevel = "info";
 	bool quiet = false;
@@ -190,6 +190,12 @@ int main(int argc, char **argv)
 		      "sent, `interp`: keyframes only)." };
 	app.add_option("--input,-i", opt.input, "Clip, image, image directory or printf pattern")->required();
 	app.add_option("--frames,-n", opt.maxFrames, "Use at most this many frames (0: all)")->check(CLI::NonNegativeNumber);
+	app.add_option("--operating-point", operatingPoint,
+		       "Keyframe stream as facewire-sender makes it: paper (the paper's selector, N 5, 1 px steps) or thin "
+		       "(error-bounded, N 7, 14 px, 1.5 px steps, 1 px slack); -N, --selector, --max-error, --quant-step and "
+		       "--coord-tolerance given by hand win")
+		->check(CLI::IsMember({ "paper", "thin" }))
+		->capture_default_str();
 	app.add_option("--lookahead,-N", opt.stream.selector.lookahead, "Predictive frames N of the selector")
 		->check(CLI::Range(1, 64))->capture_default_str();
 	app.add_option("--threshold,-t", opt.stream.selector.threshold, "Reversal threshold (pixels, or IOD fraction)")
@@ -259,6 +265,20 @@ int main(int argc, char **argv)
 			return kExitUsage;
 		}
 		sweepRates = *rates;
+	}
+	{
+		sender::GivenFlags given;
+		given.lookahead = app.count("--lookahead") > 0;
+		given.selector = app.count("--selector") > 0;
+		given.maxError = app.count("--max-error") > 0;
+		given.quantStep = app.count("--quant-step") > 0;
+		given.coordTolerance = app.count("--coord-tolerance") > 0;
+		const auto point = sender::operatingPointFromFlag(operatingPoint, 0);
+		if (!point) {
+			fmt::print(stderr, "facewire-eval: {}\n", point.error());
+			return kExitUsage;
+		}
+		sender::fillFromOperatingPoint(*point, given, opt.stream, selectorName, maxError);
 	}
 	opt.stream.selector.mode = thresholdMode == "px" ? common::ThresholdMode::Pixels : common::ThresholdMode::InterOcular;
 	/* After --quant-step: the error-bounded selector models the stream's rounding. */
@@ -387,6 +407,7 @@ int main(int argc, char **argv)
 	if (clip.truncated)
 		out["truncated_reason"] = clip.truncatedReason;
 	out["settings"] = {
+		{ "operating_point", operatingPoint },
 		{ "selector", sender::selectorKindName(opt.stream.selector.kind) },
 		{ "max_error", rounded(opt.stream.selector.maxError) },
 		{ "max_error_unit", thresholdModeName(opt.stream.selector.errorUnit) },

@@ -46,3 +46,70 @@ TEST(StreamSettings, SelectorFlagsRejectWhatTheyCannotRead)
 	ASSERT_FALSE(r);
 	EXPECT_NE(r.error().find("--selector"), std::string::npos);
 }
+
+TEST(StreamSettings, AutoTakesTheThinPointOnAThinLinkOnly)
+{
+	EXPECT_EQ(*operatingPointFromFlag("auto", 0), OperatingPoint::Paper);
+	EXPECT_EQ(*operatingPointFromFlag("auto", 4), OperatingPoint::Thin);
+	EXPECT_EQ(*operatingPointFromFlag("auto", kThinPointBelowKbps - 0.5), OperatingPoint::Thin);
+	EXPECT_EQ(*operatingPointFromFlag("auto", kThinPointBelowKbps), OperatingPoint::Paper);
+	EXPECT_EQ(*operatingPointFromFlag("auto", 64), OperatingPoint::Paper);
+	EXPECT_EQ(*operatingPointFromFlag("thin", 0), OperatingPoint::Thin);
+	EXPECT_EQ(*operatingPointFromFlag("paper", 4), OperatingPoint::Paper);
+	const auto bad = operatingPointFromFlag("fast", 4);
+	ASSERT_FALSE(bad);
+	EXPECT_NE(bad.error().find("--operating-point"), std::string::npos);
+	EXPECT_STREQ(operatingPointName(OperatingPoint::Thin), "thin");
+}
+
+TEST(StreamSettings, TheOperatingPointFillsOnlyWhatWasNotGiven)
+{
+	/* The paper's point is the defaults as they are. */
+	{
+		const StreamSettings defaults;
+		StreamSettings s;
+		std::string kind = "x", bound = "x";
+		fillFromOperatingPoint(OperatingPoint::Paper, {}, s, kind, bound);
+		EXPECT_EQ(s.selector.lookahead, defaults.selector.lookahead);
+		EXPECT_FLOAT_EQ(s.quantStep, defaults.quantStep);
+		EXPECT_FLOAT_EQ(s.coordTolerance, defaults.coordTolerance);
+		EXPECT_EQ(kind, "paper");
+		EXPECT_EQ(bound, "");
+	}
+	/* The thin one, and what it makes of the selector flags. */
+	StreamSettings s;
+	std::string kind, bound;
+	fillFromOperatingPoint(OperatingPoint::Thin, {}, s, kind, bound);
+	EXPECT_EQ(s.selector.lookahead, 7);
+	EXPECT_FLOAT_EQ(s.quantStep, 1.5f);
+	EXPECT_FLOAT_EQ(s.coordTolerance, 1.0f);
+	auto sel = selectorFromFlags(s, kind, bound);
+	ASSERT_TRUE(sel) << sel.error();
+	EXPECT_EQ(sel->kind, common::SelectorKind::ErrorBounded);
+	EXPECT_FLOAT_EQ(sel->maxError, 14.0f);
+	EXPECT_EQ(sel->errorUnit, common::ThresholdMode::Pixels);
+	EXPECT_FLOAT_EQ(sel->quantStep, 1.5f);
+	/* Each flag given by hand keeps its value. */
+	StreamSettings mine;
+	mine.selector.lookahead = 9;
+	mine.quantStep = 0.5f;
+	mine.coordTolerance = 0.25f;
+	std::string myKind = "even", myBound = "3px";
+	GivenFlags all;
+	all.lookahead = all.selector = all.maxError = all.quantStep = all.coordTolerance = true;
+	fillFromOperatingPoint(OperatingPoint::Thin, all, mine, myKind, myBound);
+	EXPECT_EQ(mine.selector.lookahead, 9);
+	EXPECT_FLOAT_EQ(mine.quantStep, 0.5f);
+	EXPECT_FLOAT_EQ(mine.coordTolerance, 0.25f);
+	EXPECT_EQ(myKind, "even");
+	EXPECT_EQ(myBound, "3px");
+	/* One given, the rest from the point. */
+	StreamSettings some;
+	std::string someKind = "paper", someBound;
+	GivenFlags selectorOnly;
+	selectorOnly.selector = true;
+	fillFromOperatingPoint(OperatingPoint::Thin, selectorOnly, some, someKind, someBound);
+	EXPECT_EQ(someKind, "paper");
+	EXPECT_EQ(some.selector.lookahead, 7);
+	EXPECT_FLOAT_EQ(some.quantStep, 1.5f);
+}

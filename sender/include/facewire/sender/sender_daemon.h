@@ -28,6 +28,8 @@ struct SenderDaemonConfig {
 	/* Stop after this many frames (0: the whole input). */
 	int64_t maxFrames = 0;
 	StreamSettings stream;
+	/* Which point stream's keyframe flags came from (for the log and the stats file; stream holds the values). */
+	OperatingPoint operatingPoint = OperatingPoint::Paper;
 	/* Link rate including UDP/IP headers; 0 = unlimited. */
 	double maxKbps = 0;
 	/* Records per KEYFRAME datagram: the new keyframe and the ones before it. */

@@ -63,6 +63,45 @@ const std::map<std::string, protocol::PointPrediction> &pointPredictionNames();
 /* "paper", "even", "error-bounded": the names selectorFromFlags reads. */
 const char *selectorKindName(common::SelectorKind kind);
 
+/*
+ * The keyframe stream's operating points: what -N, --selector, --max-error,
+ * --quant-step and --coord-tolerance are when not given (docs/operations.md,
+ * "Fewer bits a keyframe").
+ * - Paper: the paper's selector, N = 5, 4 px reversals, 1 px steps, no slack.
+ * - Thin: error-bounded, N = 7, 14 px, 1.5 px steps, 1 px of slack. On the
+ *   shared clips 2.86 kbit/s of keyframes on the wire against 5.0, at
+ *   0.0-0.2 dB of face PSNR and about 70 ms more latency; on a thin link it
+ *   leaves fewer keyframes to drop and more of the link to the texture.
+ */
+enum class OperatingPoint { Paper, Thin };
+
+struct OperatingPointFlags {
+	int lookahead;
+	std::string_view selector;	/* selectorFromFlags' kind */
+	std::string_view maxError;	/* its bound; empty: the selector's default */
+	float quantStep;
+	float coordTolerance;
+};
+
+OperatingPointFlags operatingPointFlags(OperatingPoint point);
+
+/* "auto" takes the thin point on a --max-kbps link below this, the paper's otherwise. */
+inline constexpr double kThinPointBelowKbps = 12.0;
+
+/* --operating-point: "paper", "thin", or "auto" (from maxKbps; 0 is unlimited). An error names the flag. */
+common::Result<OperatingPoint, std::string> operatingPointFromFlag(std::string_view name, double maxKbps);
+
+const char *operatingPointName(OperatingPoint point);
+
+/* Which of a point's flags were given by hand, on the command line or in --config: those win. */
+struct GivenFlags {
+	bool lookahead = false, selector = false, maxError = false, quantStep = false, coordTolerance = false;
+};
+
+/* The point's values where not given: into settings, and into the selector flags' text (for selectorFromFlags). */
+void fillFromOperatingPoint(OperatingPoint point, const GivenFlags &given, StreamSettings &settings,
+			    std::string &selector, std::string &maxError);
+
 /* The SESSION a stream of these settings announces (texture fields left to the fragmenter). */
 protocol::SessionParams sessionParams(const StreamSettings &settings, cv::Size size, double fps, int64_t baseFrame);
 
