@@ -590,7 +590,8 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		}
 		/* Known destination: only its answering counts (a stranger's handshake says nothing of it). */
 		const bool answered = destination_ ? destinationAnswers() : stats_.handshakenPeers > 0;
-		nextSession_ = now + (answered ? config_.sessionRepeatHandshaken : config_.sessionRepeat);
+		nextSession_ = now + sessionRepeatGap(answered ? config_.sessionRepeatHandshaken : config_.sessionRepeat,
+						      out.back().bytes.size() + config_.ipHeaderSize + config_.sealGrowth);
 	}
 
 	/* Behind a coarse layer only the session's first record goes (the base frame's, which maps it), alone and at once. */
@@ -1285,6 +1286,14 @@ uint64_t SenderSession::unicastsBetween(uint64_t from, uint64_t to, PeerId excep
  * must be one of them: others' reports (anyone can handshake in plain
  * mode) never stretch what a silent destination gets.
  */
+SessionTime SenderSession::sessionRepeatGap(SessionTime configured, std::size_t wireBytes) const
+{
+	if (!limited() || !(config_.sessionRepeatShare > 0))
+		return configured;
+	const double seconds = double(wireBytes) / (config_.sessionRepeatShare * bytesPerSecond());
+	return std::max(configured, SessionTime(static_cast<int64_t>(std::ceil(seconds * 1e6))));
+}
+
 void SenderSession::adaptIntraPeriod()
 {
 	bool anyReported = false;

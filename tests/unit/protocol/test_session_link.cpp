@@ -2089,8 +2089,45 @@ TEST(SessionLink, AThinGroupLinkStillCarriesKeyframesBesideTheSessionRepeats)
 	EXPECT_LE(link.sender.stats().maxWindowBytes, 250u);
 	EXPECT_LT(link.sender.stats().maxKeyframeDelay, 4s);
 	/*
-	 * The texture does not come in 30 s here: the repeats take 42% of the
-	 * link. Fewer repeats on thin links is open (docs/operations.md, "One
-	 * knob").
+	 * At one a second the repeats took 42% of the link and not one texture
+	 * fragment went in 30 s; at a tenth of it (one every 4-5 s, as a repeat
+	 * slips behind a waiting keyframe) the texture gets its turn. It is not
+	 * complete in 45 s yet: repairs of fragments the pass already sent take
+	 * its room (open, docs/operations.md "One knob").
 	 */
+	const TypeCounters &sessions = link.sender.stats().sent[MessageType::Session];
+	EXPECT_GE(sessions.datagrams, 6u);
+	EXPECT_LE(sessions.datagrams, 9u);
+	EXPECT_LE(double(sessions.wireBytes) / 30.0, 0.1 * 250 * 1.1);
+	EXPECT_GE(link.receiver.stats().received[MessageType::BaseTexture].datagrams, 15u);
+}
+
+/* Without a rate, and where the link is wide enough, the configured interval stands. */
+TEST(SessionLink, SessionRepeatsStretchOnlyWhereTheyWouldTakeMoreThanTheirShare)
+{
+	for (const double kbps : { 0.0, 8.0, 64.0 }) {
+		SenderConfig sc = senderConfig(0x9a0c);
+		sc.maxKbps = kbps;
+		sc.groupDestination = true;
+		sc.sessionRepeat = 1s;
+		sc.textureRepeat = 0s;
+		Link link(sc, {}, {}, {}, 83);
+		ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(600, 85), 0us).ok());
+		link.run(0us, 10s, false);
+		const uint64_t sessions = link.sender.stats().sent[MessageType::Session].datagrams;
+		EXPECT_GE(sessions, 10u) << kbps << " kbit/s";
+		EXPECT_LE(sessions, 11u) << kbps << " kbit/s";
+	}
+	/* 4 kbit/s: ~100 B every 2 s. */
+	SenderConfig sc = senderConfig(0x9a0d);
+	sc.maxKbps = 4;
+	sc.groupDestination = true;
+	sc.sessionRepeat = 1s;
+	sc.textureRepeat = 0s;
+	Link link(sc, {}, {}, {}, 87);
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(600, 89), 0us).ok());
+	link.run(0us, 10s, false);
+	const uint64_t sessions = link.sender.stats().sent[MessageType::Session].datagrams;
+	EXPECT_GE(sessions, 5u);
+	EXPECT_LE(sessions, 6u);
 }

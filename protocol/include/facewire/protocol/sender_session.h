@@ -83,6 +83,12 @@ struct SenderConfig {
 	SessionTime sessionRepeat = std::chrono::seconds(1);
 	/* The repeat interval once a handshaken peer exists (it asks when it needs SESSION). */
 	SessionTime sessionRepeatHandshaken = std::chrono::seconds(1);
+	/*
+	 * On a rated link the repeats take at most this share of it: a SESSION
+	 * is about 100 bytes on the wire, 40% of 2 kbit/s at one a second, which
+	 * left a group's texture no room (every 4 s there, 2 s at 4 kbit/s).
+	 */
+	double sessionRepeatShare = 0.1;
 	/* The least gap between two SESSIONs however they are asked for. */
 	SessionTime minSessionGap = std::chrono::milliseconds(200);
 	/*
@@ -379,6 +385,8 @@ private:
 
 	double bytesPerSecond() const { return config_.maxKbps * 1000.0 / 8.0; }
 	bool limited() const { return config_.maxKbps > 0; }
+	/* The configured repeat interval, stretched so that repeats of wireBytes keep to sessionRepeatShare. */
+	SessionTime sessionRepeatGap(SessionTime configured, std::size_t wireBytes) const;
 	void refill(SessionTime now);
 	std::size_t windowBytes(SessionTime now);
 	bool priorityFits(std::size_t size, SessionTime now);
