@@ -700,8 +700,13 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 	if (!r) {
 		if (r.error() == DecodeError::MissingReference) {
 			stats_.missingReference++;
-			wakeQuietSequences();
-			if (trackingLosses() && !lostSequences_.empty()) {
+			/* A late copy of frames delivered already, its reference gone from the history, asks for nothing. */
+			const bool late = allDelivered(m);
+			if (!late)
+				wakeQuietSequences(now);
+			if (late) {
+				stats_.duplicates++;
+			} else if (trackingLosses() && !lostSequences_.empty()) {
 				/* The reference may be in a datagram we asked (or will ask) for: try again when something resolves. */
 				if (awaiting_.empty())
 					awaitingSince_ = now;
@@ -734,7 +739,7 @@ void ReceiverSession::onKeyframe(const KeyframeMessage &m, SessionTime now, std:
 		};
 		const bool waits = partial(m);
 		if (waits)
-			wakeQuietSequences();
+			wakeQuietSequences(now);
 		if (waits && trackingLosses() && !lostSequences_.empty() && awaiting_.size() < kMaxAwaiting) {
 			if (awaiting_.empty())
 				awaitingSince_ = now;
@@ -882,10 +887,18 @@ void ReceiverSession::gaveUp(uint32_t from, uint32_t to, SessionTime now)
 		lostSequences_.pop_front();
 }
 
-void ReceiverSession::wakeQuietSequences()
+void ReceiverSession::wakeQuietSequences(SessionTime now)
 {
+	/* What was quiet for sequenceRepairWait has left the list, whether or not a poll came since. */
+	std::erase_if(lostSequences_,
+		      [&](const LostSequence &l) { return l.quiet && now - l.nackedAt >= config_.sequenceRepairWait; });
 	for (LostSequence &l : lostSequences_)
 		l.quiet = false;
+}
+
+bool ReceiverSession::allDelivered(const KeyframeMessage &m) const
+{
+	return std::all_of(m.records.begin(), m.records.end(), [&](const CodedKeyframe &c) { return wasDelivered(c.frame); });
 }
 
 /* The lost numbers due a NACK, as offsets from the oldest of them; those out of NACKs (or long quiet) are dropped. */

@@ -1517,10 +1517,20 @@ TEST(SessionLinkV2, ALostRepairIsAskedForAgainWhenItsFrameIsNamedLate)
 		return late ? SessionTime{ 800ms } : SessionTime{ 0 };
 	};
 	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 48), 0us).ok());
-	/* The handshake first: keyframes from 2 s on. */
+	/* The handshake first: keyframes from 2 s on (frame 3 at 2.1 s, 6 at 2.2 s, arriving at 3.0 s). */
 	link.run(0us, 2s, false);
 	ASSERT_EQ(link.sender.stats().handshakes, 1u);
-	link.run(2s, 10s);
+	link.run(2s, 2500ms);
+	/* Frame 3's number was NACKed and repaired (the repair lost), then went quiet: asked for no more. */
+	const uint64_t nacked = link.receiver.stats().sequenceNacks;
+	EXPECT_GE(nacked, 1u);
+	EXPECT_FALSE(link.records.count(3));
+	link.run(2500ms, 2950ms);
+	EXPECT_EQ(link.receiver.stats().sequenceNacks, nacked);
+	EXPECT_GT(link.receiver.nextWakeup(), 2949ms);	/* quiet numbers ask for no wake-up */
+	/* Frame 6 names it: woken, asked for again, repaired. */
+	link.run(2950ms, 10s);
+	EXPECT_GT(link.receiver.stats().sequenceNacks, nacked);
 	EXPECT_EQ(missingKeyframes(link), 0u);
 	ASSERT_TRUE(link.pushed.count(3) && link.pushed.count(6));
 	EXPECT_TRUE(link.records.count(3));

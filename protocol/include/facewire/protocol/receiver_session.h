@@ -324,7 +324,9 @@ private:
 	/* The numbers [from, to) were given up on. */
 	void gaveUp(uint32_t from, uint32_t to, SessionTime now);
 	/* A reference is missing: the quiet numbers may have been its datagram after all. */
-	void wakeQuietSequences();
+	void wakeQuietSequences(SessionTime now);
+	/* Every record of m names a frame delivered already: a late copy, which wakes nothing. */
+	bool allDelivered(const KeyframeMessage &m) const;
 	std::optional<Nack> dueSequenceNack(SessionTime now);
 	void onFragment(const TextureFragment &f, SessionTime now, std::vector<ReceiverEvent> &events);
 	/* The one place a datagram leaves: to `peer`, within `budget` until it is validated. */
