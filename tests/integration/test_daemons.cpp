@@ -161,6 +161,39 @@ TEST(Daemons, TenPercentLossThroughTheRelayLosesNoFrame)
 	RecordProperty("psnr_loss10_db", std::to_string(lossy));
 }
 
+/* The operating point fills in the keyframe flags not given, on the command line or in --config (the log says what it took). */
+TEST(Daemons, TheOperatingPointLeavesFlagsGivenByHandAlone)
+{
+	REQUIRE_CLIP();
+	const fs::path config = scratch() / "op.toml";
+	std::ofstream(config) << "lookahead = 6\n";
+	int run = 0;
+	auto keyframesLine = [&](std::vector<std::string> extra) {
+		const fs::path log = scratch() / ("op" + std::to_string(run++) + ".log");
+		std::vector<std::string> args = { "--input", clip().string(), "--dest",
+						  "udp://127.0.0.1:" + std::to_string(freePort()), "--frames", "3", "--linger", "0" };
+		args.insert(args.end(), extra.begin(), extra.end());
+		Process tx("facewire-sender", args, log.string());
+		EXPECT_EQ(tx.wait(std::chrono::seconds(60) * timingSlack()), 0);
+		std::ifstream in(log);
+		for (std::string line; std::getline(in, line);)
+			if (line.find("keyframes:") != std::string::npos)
+				return line;
+		return std::string("no keyframes: line in ") + log.string();
+	};
+	auto has = [](const std::string &line, const std::string &part) {
+		return line.find(part) != std::string::npos ? ::testing::AssertionSuccess()
+							    : ::testing::AssertionFailure() << line;
+	};
+	EXPECT_TRUE(has(keyframesLine({}), "paper point, paper selector, N = 5, 1 px steps, 0 px slack"));
+	EXPECT_TRUE(has(keyframesLine({ "--operating-point", "thin" }),
+			"thin point, error-bounded selector, N = 7, bound 14 px, 1.5 px steps, 1 px slack"));
+	EXPECT_TRUE(has(keyframesLine({ "--operating-point", "thin", "-N", "5", "--quant-step", "1" }),
+			"thin point, error-bounded selector, N = 5, bound 14 px, 1 px steps, 1 px slack"));
+	EXPECT_TRUE(has(keyframesLine({ "--operating-point", "thin", "--config", config.string() }), "N = 6,"));
+	EXPECT_TRUE(has(keyframesLine({ "--operating-point", "thin", "--selector", "even" }), "thin point, even selector, N = 7, 1.5"));
+}
+
 TEST(Daemons, GarbageAtTheReceiverPortIsCountedNotFatal)
 {
 	REQUIRE_CLIP();

@@ -192,9 +192,10 @@ int main(int argc, char **argv)
 	app.add_option("--frames,-n", opt.maxFrames, "Use at most this many frames (0: all)")->check(CLI::NonNegativeNumber);
 	app.add_option("--operating-point", operatingPoint,
 		       "Keyframe stream as facewire-sender makes it: paper (the paper's selector, N 5, 1 px steps) or thin "
-		       "(error-bounded, N 7, 14 px, 1.5 px steps, 1 px slack); -N, --selector, --max-error, --quant-step and "
-		       "--coord-tolerance given by hand win")
-		->check(CLI::IsMember({ "paper", "thin" }))
+		       "(error-bounded, N 7, 14 px, 1.5 px steps, 1 px slack); auto is paper here (no link rate). -N, "
+		       "--selector, --max-error, --quant-step and --coord-tolerance given by hand win (and --sweep's, "
+		       "--rate-sweep's own N and steps)")
+		->check(CLI::IsMember({ "auto", "paper", "thin" }))
 		->capture_default_str();
 	app.add_option("--lookahead,-N", opt.stream.selector.lookahead, "Predictive frames N of the selector")
 		->check(CLI::Range(1, 64))->capture_default_str();
@@ -279,6 +280,7 @@ int main(int argc, char **argv)
 			return kExitUsage;
 		}
 		sender::fillFromOperatingPoint(*point, given, opt.stream, selectorName, maxError);
+		operatingPoint = sender::operatingPointName(*point);
 	}
 	opt.stream.selector.mode = thresholdMode == "px" ? common::ThresholdMode::Pixels : common::ThresholdMode::InterOcular;
 	/* After --quant-step: the error-bounded selector models the stream's rounding. */
