@@ -590,8 +590,9 @@ std::vector<Outgoing> SenderSession::poll(SessionTime now)
 		}
 		/* Known destination: only its answering counts (a stranger's handshake says nothing of it). */
 		const bool answered = destination_ ? destinationAnswers() : stats_.handshakenPeers > 0;
+		lastSessionWireBytes_ = out.back().bytes.size() + config_.ipHeaderSize + config_.sessionSealGrowth;
 		nextSession_ = now + sessionRepeatGap(answered ? config_.sessionRepeatHandshaken : config_.sessionRepeat,
-						      out.back().bytes.size() + config_.ipHeaderSize + config_.sealGrowth);
+						      lastSessionWireBytes_);
 	}
 
 	/* Behind a coarse layer only the session's first record goes (the base frame's, which maps it), alone and at once. */
@@ -1278,13 +1279,9 @@ uint64_t SenderSession::unicastsBetween(uint64_t from, uint64_t to, PeerId excep
 }
 
 /*
- * Periodic intra records are for receivers that cannot ask for one: while
- * every handshaken one that reports repairs by sequence (and asks for an
- * intra record when that fails) and none reports 5% loss or more, they
- * come intraPeriodRepaired apart. With more loss, chains break faster than
- * the one intra record a second that REQUESTs get. A unicast destination
- * must be one of them: others' reports (anyone can handshake in plain
- * mode) never stretch what a silent destination gets.
+ * On a rated link SESSION repeats, periodic or asked for, take at most
+ * sessionRepeatShare of it: at 2 kbit/s a 100-byte SESSION a second would
+ * be two fifths of the link and keep the texture out.
  */
 SessionTime SenderSession::sessionRepeatGap(SessionTime configured, std::size_t wireBytes) const
 {
@@ -1294,6 +1291,26 @@ SessionTime SenderSession::sessionRepeatGap(SessionTime configured, std::size_t 
 	return std::max(configured, SessionTime(static_cast<int64_t>(std::ceil(seconds * 1e6))));
 }
 
+/*
+ * Unproven askers (anyone can forge a REQUEST SESSION, and a late joiner's
+ * short one names only a 16-bit tag) may bring the next repeat forward but
+ * not make repeats come more often than the link's share allows.
+ */
+void SenderSession::bringSessionForward(SessionTime now)
+{
+	const SessionTime gap = sessionRepeatGap(config_.unprovenSessionGap, lastSessionWireBytes_);
+	nextSession_ = std::min(nextSession_, std::max(now, lastSession_ + gap));
+}
+
+/*
+ * Periodic intra records are for receivers that cannot ask for one: while
+ * every handshaken one that reports repairs by sequence (and asks for an
+ * intra record when that fails) and none reports 5% loss or more, they
+ * come intraPeriodRepaired apart. With more loss, chains break faster than
+ * the one intra record a second that REQUESTs get. A unicast destination
+ * must be one of them: others' reports (anyone can handshake in plain
+ * mode) never stretch what a silent destination gets.
+ */
 void SenderSession::adaptIntraPeriod()
 {
 	bool anyReported = false;
@@ -1657,7 +1674,7 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 	if (running_ && d->header.shortForm() && d->header.session == (config_.sessionId & kShortFieldMask) &&
 	    type == MessageType::Request && (std::get<Request>(d->message).what & kRequestSession)) {
 		stats_.refused++;
-		nextSession_ = std::min(nextSession_, std::max(now, lastSession_ + config_.unprovenSessionGap));
+		bringSessionForward(now);
 		return;
 	}
 	if (!running_ || d->header.shortForm() || d->header.session != config_.sessionId) {
@@ -1732,11 +1749,11 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 			/*
 			 * No reply to an unproven address. A SESSION request only
 			 * brings the stream's next repeat forward, to the stream's own
-			 * destination, at most once per minSessionGap.
+			 * destination, at most once per unprovenSessionGap.
 			 */
 			stats_.refused++;
 			if (q->what & kRequestSession)
-				nextSession_ = std::min(nextSession_, std::max(now, lastSession_ + config_.unprovenSessionGap));
+				bringSessionForward(now);
 			return;
 		}
 		if (q->what & kRequestSession)

@@ -9,7 +9,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
 #include <string>
+#include <system_error>
 #include <thread>
 #include <vector>
 
@@ -49,13 +51,39 @@ inline int timingSlack()
 	return n >= 1 && n <= 100 ? n : 1;
 }
 
+/*
+ * One scratch directory per test process (logs, clips made from the demo
+ * image, stats files: ~130 MB for the whole suite). It goes at exit when
+ * every test passed; a failure leaves it, and its logs, to be read.
+ */
+class ProcessScratch
+{
+public:
+	ProcessScratch()
+	{
+		char tmpl[] = "/tmp/facewire-daemons-XXXXXX";
+		if (mkdtemp(tmpl))
+			path_ = tmpl;
+	}
+	~ProcessScratch()
+	{
+		if (path_.empty() || !::testing::UnitTest::GetInstance()->Passed())
+			return;
+		std::error_code ec;
+		fs::remove_all(path_, ec);
+	}
+	const fs::path &path() const { return path_; }
+
+private:
+	fs::path path_;
+};
+
 inline fs::path scratch()
 {
-	static const fs::path dir = [] {
-		char tmpl[] = "/tmp/facewire-daemons-XXXXXX";
-		return fs::path(mkdtemp(tmpl));
-	}();
-	return dir;
+	static const ProcessScratch dir;
+	if (dir.path().empty())
+		throw std::runtime_error("cannot create a scratch directory under /tmp");
+	return dir.path();
 }
 
 /* A child process with its stderr (and stdout) in files; killed if still running at destruction. */

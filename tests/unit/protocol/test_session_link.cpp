@@ -1540,6 +1540,94 @@ TEST(SessionLinkV2, ALostRepairIsAskedForAgainWhenItsFrameIsNamedLate)
 }
 
 /*
+ * A quiet number is not kept for ever: once sequenceRepairWait has passed
+ * since its last NACK it has left the list, and a record that names its
+ * frame later asks for an intra record instead of NACKing it again.
+ */
+TEST(SessionLinkV2, AQuietNumberLeavesAndALaterNamingAsksForIntra)
+{
+	SenderConfig sc = senderConfig(0x5e06);
+	sc.redundancy = 1;
+	sc.adaptiveRedundancy = false;
+	sc.intraPeriod = 3;
+	sc.intraPeriodRepaired = 0;
+	Link link(sc, {}, { 0, 0, 0ms }, { 0, 0, 0ms }, 49);
+	auto carries = [](const std::vector<uint8_t> &bytes, uint32_t frame) {
+		auto d = decodeDatagram(bytes);
+		if (!d || !std::holds_alternative<KeyframeMessage>(d->message))
+			return false;
+		const auto &records = std::get<KeyframeMessage>(d->message).records;
+		return std::any_of(records.begin(), records.end(), [&](const CodedKeyframe &c) { return c.frame == frame; });
+	};
+	/* Frame 3's first copy and first repair are lost; frame 6's repairs too, and its first copy comes 2.5 s late. */
+	link.dropDown = [&, copies3 = 0, copies6 = 0](const std::vector<uint8_t> &bytes) mutable {
+		if (carries(bytes, 3))
+			return ++copies3 <= 2;
+		return carries(bytes, 6) && ++copies6 >= 2;
+	};
+	link.delayDown = [&, first = true](const std::vector<uint8_t> &bytes) mutable {
+		const bool late = first && carries(bytes, 6);
+		first = first && !late;
+		return late ? SessionTime{ 2500ms } : SessionTime{ 0 };
+	};
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 50), 0us).ok());
+	link.run(0us, 2s, false);
+	ASSERT_EQ(link.sender.stats().handshakes, 1u);
+	/* Frame 6 goes at 2.2 s and arrives at 4.7 s; frame 3's number is quiet from about 2.3 s. */
+	link.run(2s, 4600ms);
+	ASSERT_FALSE(link.records.count(3));
+	ASSERT_FALSE(link.records.count(6));
+	const uint64_t nacked = link.receiver.stats().sequenceNacks;
+	const uint64_t requests = link.receiver.stats().requestsSent;
+	const uint64_t missing = link.receiver.stats().missingReference;
+	link.run(4600ms, 6s);
+	EXPECT_GT(link.receiver.stats().missingReference, missing) << "frame 6's late copy named frame 3";
+	EXPECT_EQ(link.receiver.stats().sequenceNacks, nacked) << "frame 3's number had left the list";
+	EXPECT_GT(link.receiver.stats().requestsSent, requests) << "an intra record asked for instead";
+}
+
+/*
+ * A late copy of frames delivered already, whose reference has left the
+ * decoder's history, is a duplicate: it asks for no intra record and NACKs
+ * nothing.
+ */
+TEST(SessionLinkV2, ALateCopyOfDeliveredFramesAsksForNothing)
+{
+	SenderConfig sc = senderConfig(0x5e07);
+	sc.redundancy = 1;
+	sc.adaptiveRedundancy = false;
+	sc.intraPeriod = 3;
+	sc.intraPeriodRepaired = 0;
+	Link link(sc, {}, { 0, 0, 0ms }, { 0, 0, 0ms }, 51);
+	auto carries = [](const std::vector<uint8_t> &bytes, uint32_t frame) {
+		auto d = decodeDatagram(bytes);
+		if (!d || !std::holds_alternative<KeyframeMessage>(d->message))
+			return false;
+		const auto &records = std::get<KeyframeMessage>(d->message).records;
+		return std::any_of(records.begin(), records.end(), [&](const CodedKeyframe &c) { return c.frame == frame; });
+	};
+	/* Frame 6's first copy comes 3 s late; its sequence repair delivers it long before. */
+	link.delayDown = [&, first = true](const std::vector<uint8_t> &bytes) mutable {
+		const bool late = first && carries(bytes, 6);
+		first = first && !late;
+		return late ? SessionTime{ 3s } : SessionTime{ 0 };
+	};
+	ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(3000, 52), 0us).ok());
+	link.run(0us, 2s, false);
+	ASSERT_EQ(link.sender.stats().handshakes, 1u);
+	link.run(2s, 5100ms);
+	ASSERT_TRUE(link.records.count(6)) << "repaired";
+	const ReceiverStats before = link.receiver.stats();
+	link.run(5100ms, 6s);
+	const ReceiverStats &after = link.receiver.stats();
+	EXPECT_GT(after.missingReference, before.missingReference) << "its reference had left the history";
+	EXPECT_GT(after.duplicates, before.duplicates);
+	EXPECT_EQ(after.requestsSent, before.requestsSent);
+	EXPECT_EQ(after.sequenceNacks, before.sequenceNacks);
+	EXPECT_EQ(missingKeyframes(link), 0u);
+}
+
+/*
  * What a sequence NACK can make the sender do: resend the records of its
  * own recent KEYFRAME datagrams, to a handshaken peer, a few times each.
  */

@@ -491,3 +491,46 @@ TEST(SessionThreats, ASessionGivesWayBeforeItsSequenceWraps)
 	/* BYE still goes, once. */
 	EXPECT_EQ(s.stop(1s).size(), 1u);
 }
+
+TEST(SessionThreats, ForgedSessionRequestsKeepToTheLinksShareOfRepeats)
+{
+	/*
+	 * Anyone can ask for the SESSION: a stranger's REQUEST (long form, any
+	 * address) and a late joiner's short one (16-bit tag) bring the next
+	 * repeat forward without a reply of their own. Flooding either must not
+	 * make repeats come more often than a tenth of a 4 kbit/s link (~100 B
+	 * every 2 s), nor more often than once a second on a fast one.
+	 */
+	for (const double kbps : { 4.0, 0.0 }) {
+		for (const bool shortForm : { false, true }) {
+			SenderConfig c = Bench::senderConfig(0x5e57);
+			c.wireVersion = kVersion2;
+			c.maxKbps = kbps;
+			c.sessionRepeat = 10s;
+			SenderSession s(c);
+			ASSERT_TRUE(s.start(params(), texture(600), 0us).ok());
+			const DatagramHeader h = shortForm ? DatagramHeader{ 0, 0x5e57 & 0xffff, 1, kVersion2 }
+							   : DatagramHeader{ kFlagLong, 0x5e57, 1, kVersion2 };
+			const auto req = encodeDatagram(h, Request{ kRequestSession });
+			ASSERT_TRUE(req.ok());
+			uint64_t refused = 0;
+			for (SessionTime t = 0us; t < 10s; t += 10ms) {
+				if (t >= 100ms) {
+					s.onDatagram(kAttacker, *req, t);
+					refused++;
+				}
+				for (auto &o : s.poll(t))
+					EXPECT_FALSE(o.to.has_value()) << "a reply to an unproven address";
+			}
+			const uint64_t sessions = s.stats().sent[MessageType::Session].datagrams;
+			EXPECT_EQ(s.stats().refused, refused) << kbps << " kbit/s, short " << shortForm;
+			if (kbps > 0) {
+				EXPECT_LE(sessions, 6u) << "short " << shortForm;
+				EXPECT_GE(sessions, 4u) << "short " << shortForm;
+			} else {
+				EXPECT_LE(sessions, 11u) << "short " << shortForm;
+				EXPECT_GE(sessions, 9u) << "short " << shortForm;
+			}
+		}
+	}
+}

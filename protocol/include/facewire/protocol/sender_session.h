@@ -387,6 +387,7 @@ private:
 	bool limited() const { return config_.maxKbps > 0; }
 	/* The configured repeat interval, stretched so that repeats of wireBytes keep to sessionRepeatShare. */
 	SessionTime sessionRepeatGap(SessionTime configured, std::size_t wireBytes) const;
+	void bringSessionForward(SessionTime now);
 	void refill(SessionTime now);
 	std::size_t windowBytes(SessionTime now);
 	bool priorityFits(std::size_t size, SessionTime now);
@@ -523,6 +524,8 @@ private:
 
 	SessionTime nextSession_{ 0 };
 	SessionTime lastSession_{ INT64_MIN / 2 };
+	/* The last SESSION's size on the wire, which spaces the repeats that unproven askers bring forward. */
+	std::size_t lastSessionWireBytes_ = 0;
 	SessionTime lastSent_{ 0 };
 	SessionTime lastLong_{ INT64_MIN / 2 };	/* v2: when a long header last went out */
 	/* Stream pass over the texture: the next index, or none. */

@@ -69,8 +69,8 @@ const char *selectorKindName(common::SelectorKind kind);
  * "Fewer bits a keyframe").
  * - Paper: the paper's selector, N = 5, 4 px reversals, 1 px steps, no slack.
  * - Thin: error-bounded, N = 7, 14 px, 1.5 px steps, 1 px of slack. On the
- *   shared clips 2.86 kbit/s of keyframes on the wire against 5.0, at
- *   0.0-0.2 dB of face PSNR and about 70 ms more latency; on a thin link it
+ *   shared clips 2.86 kbit/s of keyframes on the wire against 4.79, at
+ *   -0.01 to -0.23 dB of face PSNR and 66-69 ms more latency; on a thin link it
  *   leaves fewer keyframes to drop and more of the link to the texture.
  */
 enum class OperatingPoint { Paper, Thin };
