@@ -536,10 +536,7 @@ void ReceiverSession::onFragment(const TextureFragment &f, SessionTime now, std:
 			for (std::size_t i = 0; i < textureRepair_.have.size(); ++i)
 				textureRepair_.have[i] = texture_.has(static_cast<uint16_t>(i));
 	} else {
-		textureRepair_.have[f.index] = true;
-		textureRepair_.any = true;
-		textureRepair_.highest = std::max<uint32_t>(textureRepair_.highest, f.index);
-		textureRepair_.last = now;
+		textureRepair_.took(f.index, now);
 	}
 	/*
 	 * A layer newer than any delivered, whatever the verdict: the fragment
@@ -570,6 +567,33 @@ void ReceiverSession::Repair::begin(uint16_t fragments, SessionTime now)
 	highest = 0;
 	any = false;
 	last = now;
+	gap = SessionTime{ 0 };
+}
+
+void ReceiverSession::Repair::took(uint16_t index, SessionTime now)
+{
+	if (index < have.size() && !have[index]) {
+		if (any) {
+			const SessionTime d = now - last;
+			gap = gap == SessionTime{ 0 } ? d : (gap * 7 + d) / 8;
+		}
+		have[index] = true;
+		/*
+		 * A pass moving forward had yet to send what lies beyond: NACKs of
+		 * those were refused, not lost, and must not run out and end in a
+		 * REQUEST for the whole object.
+		 */
+		if (!any || index > highest)
+			std::fill(nackCount.begin() + std::min<std::size_t>(index + 1u, nackCount.size()), nackCount.end(), 0);
+	}
+	any = true;
+	highest = std::max<uint32_t>(highest, index);
+	last = now;
+}
+
+SessionTime ReceiverSession::Repair::stallAfter(SessionTime least, SessionTime most) const
+{
+	return std::max(least, std::min(most, gap * 4));
 }
 
 void ReceiverSession::clearModels()
@@ -641,10 +665,7 @@ void ReceiverSession::onModelFragment(const ShapeModelFragment &f, SessionTime n
 			std::fill(modelRepair_.have.begin(), modelRepair_.have.end(), false);
 		return;
 	}
-	modelRepair_.have[f.index] = true;
-	modelRepair_.any = true;
-	modelRepair_.highest = std::max<uint32_t>(modelRepair_.highest, f.index);
-	modelRepair_.last = now;
+	modelRepair_.took(f.index, now);
 	if (*r != ReassemblyStatus::Complete)
 		return;
 
@@ -1013,11 +1034,12 @@ std::optional<Nack> ReceiverSession::dueNack(Repair &rep, uint16_t fragments, bo
 	 * leaves out what its running pass is still going to send).
 	 */
 	const bool lateAndEmpty = !rep.any && (joinedLate || now - rep.last >= config_.lateJoinGrace);
-	if (!rep.any && !lateAndEmpty && now - rep.last < config_.textureStall) {
+	const SessionTime stall = rep.stallAfter(config_.textureStall, config_.textureStallMost);
+	if (!rep.any && !lateAndEmpty && now - rep.last < stall) {
 		exhausted = false;
 		return std::nullopt;
 	}
-	const bool stalled = lateAndEmpty || now - rep.last >= config_.textureStall;
+	const bool stalled = lateAndEmpty || now - rep.last >= stall;
 	const uint32_t limit = stalled ? fragments : rep.highest;
 	Nack n;
 	n.fragmentCount = fragments;

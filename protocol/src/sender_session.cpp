@@ -1732,6 +1732,7 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 		/* Loss reports count only from peers that proved themselves. */
 		if (p->handshaken) {
 			p->repairsSequences = (h->state & kStateSequenceRepair) != 0;
+			p->fragmentsHeld = h->fragmentsHeld;
 			onLossReport(from, *p, *h, now);
 		}
 		/*
@@ -1759,7 +1760,18 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 		if (q->what & kRequestSession)
 			p->wantSession = true;
 		if (q->what & kRequestTexture) {
-			for (uint16_t i = 0; i < texture_->fragmentCount(); i++)
+			/*
+			 * During the first pass everything a peer holds came from it
+			 * (a repair is only of what the pass sent), so one that holds as
+			 * many fragments as the pass has sent holds them all: on a thin
+			 * link its REQUEST means the pass was slow, and the pass brings
+			 * the rest. Resending what it holds would only take the pass's
+			 * room. A count too low (an old HEARTBEAT) resends, as before.
+			 */
+			const bool holdsThePass = passIndex_ && stats_.texturePasses == 0 && p->fragmentsHeld >= *passIndex_;
+			if (holdsThePass)
+				stats_.requestsInPass++;
+			for (uint16_t i = 0; i < texture_->fragmentCount() && !holdsThePass; i++)
 				queueRepair(*p, i, now);
 			p->wantBase = true;
 		}

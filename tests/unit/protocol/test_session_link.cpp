@@ -2189,15 +2189,61 @@ TEST(SessionLink, AThinGroupLinkStillCarriesKeyframesBesideTheSessionRepeats)
 	/*
 	 * At one a second the repeats took 42% of the link and not one texture
 	 * fragment went in 30 s; at a tenth of it (one every 4-5 s, as a repeat
-	 * slips behind a waiting keyframe) the texture gets its turn. It is not
-	 * complete in 45 s yet: repairs of fragments the pass already sent take
-	 * its room (open, docs/operations.md "One knob").
+	 * slips behind a waiting keyframe) the texture gets its turn.
 	 */
 	const TypeCounters &sessions = link.sender.stats().sent[MessageType::Session];
-	EXPECT_GE(sessions.datagrams, 6u);
+	EXPECT_GE(sessions.datagrams, 5u);
 	EXPECT_LE(sessions.datagrams, 9u);
 	EXPECT_LE(double(sessions.wireBytes) / 30.0, 0.1 * 250 * 1.1);
-	EXPECT_GE(link.receiver.stats().received[MessageType::BaseTexture].datagrams, 15u);
+	/*
+	 * And the pass alone brings it, each fragment once. Before, the
+	 * receiver took a fragment every second or two for a stalled pass,
+	 * NACKed what the pass had yet to send (refused) until those NACKs ran
+	 * out, then asked for the whole texture, and the sender resent what it
+	 * held: 21 texture datagrams for 12 fragments, not complete in 45 s.
+	 */
+	EXPECT_EQ(link.texture, makeTexture(600, 81));
+	EXPECT_EQ(link.sender.stats().repairsSent, 0u);
+	EXPECT_EQ(link.receiver.stats().received[MessageType::BaseTexture].datagrams, link.sender.params().fragmentCount);
+}
+
+/*
+ * A REQUEST for the texture during the first pass, from a peer that holds
+ * as many fragments as the pass has sent, resends nothing: it holds them
+ * all. One that holds fewer gets them again (all the pass has sent).
+ */
+TEST(SessionLink, ATextureRequestFromAPeerHoldingThePassResendsNothing)
+{
+	for (const bool holdsAll : { true, false }) {
+		SenderConfig sc = senderConfig(0x9a0e);
+		sc.maxKbps = 16;
+		Link link(sc, {}, {}, {}, 91);
+		ASSERT_TRUE(link.sender.start(baseParams(), makeTexture(30000, 93), 0us).ok());
+		link.run(0us, 4s);
+		ASSERT_EQ(link.sender.stats().handshakenPeers, 1u);
+		ASSERT_EQ(link.sender.stats().texturePasses, 0u) << "the pass still runs";
+		const auto held = static_cast<uint16_t>(link.receiver.stats().received[MessageType::BaseTexture].datagrams);
+		ASSERT_GT(held, 2u);
+		ASSERT_EQ(link.sender.stats().repairsSent, 0u);
+		Heartbeat h;
+		h.role = PeerRole::Receiver;
+		h.echoSequence = link.keyframeSequences.back();
+		h.fragmentsHeld = holdsAll ? held : static_cast<uint16_t>(held - 1);
+		const auto hb = encodeDatagram(DatagramHeader{ kFlagLong, 0x9a0e, 5000, kVersion2 }, Message{ h });
+		const auto req = encodeDatagram(DatagramHeader{ kFlagLong, 0x9a0e, 5001, kVersion2 },
+						Message{ Request{ kRequestTexture } });
+		ASSERT_TRUE(hb.ok() && req.ok());
+		link.sender.onDatagram(kReceiver, *hb, 4s);
+		link.sender.onDatagram(kReceiver, *req, 4s);
+		link.run(4s, 6s);
+		if (holdsAll) {
+			EXPECT_EQ(link.sender.stats().requestsInPass, 1u);
+			EXPECT_EQ(link.sender.stats().repairsSent, 0u);
+		} else {
+			EXPECT_EQ(link.sender.stats().requestsInPass, 0u);
+			EXPECT_GT(link.sender.stats().repairsSent, 0u);
+		}
+	}
 }
 
 /* Without a rate, and where the link is wide enough, the configured interval stands. */

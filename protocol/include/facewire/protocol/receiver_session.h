@@ -66,8 +66,15 @@ struct ReceiverConfig {
 	SessionTime sequenceNackRetry = std::chrono::milliseconds(200);
 	unsigned maxSequenceNacks = 5;
 	SessionTime sequenceRepairWait = std::chrono::milliseconds(1500);
-	/* No fragment for this long: the fragments after the highest one seen count as missing. */
+	/*
+	 * No fragment for this long: the fragments after the highest one seen
+	 * count as missing. It grows to 4 times the mean gap between new
+	 * fragments, up to textureStallMost: on a thin link a pass that sends
+	 * a fragment every few seconds is slow, not stalled, and NACKs for what
+	 * it has yet to send would run out and end in a REQUEST for all of it.
+	 */
 	SessionTime textureStall = std::chrono::milliseconds(1500);
+	SessionTime textureStallMost = std::chrono::seconds(10);
 	/* When every missing fragment ran out of NACKs: REQUEST the texture this often. */
 	SessionTime textureRequestInterval = std::chrono::seconds(5);
 	SessionTime intraRequestInterval = std::chrono::seconds(1);
@@ -343,8 +350,11 @@ private:
 		uint32_t highest = 0;
 		bool any = false;
 		SessionTime last{ 0 };	/* the last fragment, or when the object was announced */
+		SessionTime gap{ 0 };	/* mean time between new fragments (1/8 weight), 0 before two */
 
 		void begin(uint16_t fragments, SessionTime now);
+		void took(uint16_t index, SessionTime now);
+		SessionTime stallAfter(SessionTime least, SessionTime most) const;
 		void clear() { *this = Repair{}; }
 	};
 	std::optional<Nack> dueNack(Repair &r, uint16_t fragments, bool joinedLate, SessionTime now, bool &exhausted);

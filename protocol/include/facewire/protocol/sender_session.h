@@ -202,6 +202,7 @@ struct SenderStats {
 	uint64_t repairsSent = 0;	/* fragments sent to a peer on NACK or REQUEST */
 	uint64_t repairsCapped = 0;	/* fragments not sent again: maxRepairsPerFragment reached */
 	uint64_t repairsInPass = 0;	/* asked for, but the running stream pass is still to send them */
+	uint64_t requestsInPass = 0;	/* texture REQUESTs from peers holding all the first pass has sent */
 	uint64_t sequenceRepairs = 0;	/* KEYFRAME datagrams sent to a peer on a sequence NACK */
 	uint64_t sequenceRepairRecords = 0;	/* records in them */
 	uint64_t sequenceRepairsCapped = 0;	/* sequences not repaired again: maxSequenceRepairs reached */
@@ -362,6 +363,8 @@ private:
 		SessionTime repairsSince{ 0 };
 		std::vector<bool> queued;
 		std::deque<uint16_t> repairQueue;
+		/* Texture fragments its last HEARTBEAT (from a handshaken peer) said it holds. */
+		uint16_t fragmentsHeld = 0;
 		/* The model its HEARTBEATs say it holds (0: none), and its model repairs. */
 		uint8_t heldModel = 0;
 		std::vector<uint8_t> modelRepairs;
