@@ -31,9 +31,10 @@ endif()
 
 # facewire-shape-study: the point distribution model's K, training window and steps (docs/shape-model.md).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/shape/shape_study.cpp)
-  add_library(facewire_shape_study STATIC ${CMAKE_CURRENT_SOURCE_DIR}/shape/shape_study.cpp)
+  add_library(facewire_shape_study STATIC ${CMAKE_CURRENT_SOURCE_DIR}/shape/shape_study.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/shape/affine_pose_study.cpp)
   target_include_directories(facewire_shape_study PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/shape)
-  target_link_libraries(facewire_shape_study PUBLIC facewire_common PRIVATE facewire_sender)
+  target_link_libraries(facewire_shape_study PUBLIC facewire_common nlohmann_json::nlohmann_json PRIVATE facewire_sender)
   add_executable(facewire-shape-study ${CMAKE_CURRENT_SOURCE_DIR}/shape/main.cpp)
   target_link_libraries(facewire-shape-study PRIVATE facewire_shape_study CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog)
 endif()

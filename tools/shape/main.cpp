@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "affine_pose_study.h"
 #include "shape_study.h"
 
 using namespace facewire;
@@ -165,6 +166,10 @@ int main(int argc, char **argv)
 	app.add_option("--report-k", reportK, "K of the generalisation and update tables")->capture_default_str();
 	app.add_option("--report-window", reportWindow, "Training seconds of those tables")->capture_default_str();
 	app.add_flag("--quick", quick, "Few K, windows and steps (tests)");
+	std::string candide3;
+	app.add_option("--affine-pose", candide3,
+		       "Only the affine-pose experiment (docs/shape-model.md 3b), with this CANDIDE-3 .wfm for the depths")
+		->check(CLI::ExistingFile);
 	try {
 		app.parse(argc, argv);
 	} catch (const CLI::ParseError &e) {
@@ -187,6 +192,29 @@ int main(int argc, char **argv)
 		}
 		t->name = fs::path(path).stem().string();
 		tracks.push_back(std::move(*t));
+	}
+
+	if (!candide3.empty()) {
+		const auto model = common::Candide3Model::load(candide3);
+		if (!model) {
+			std::fprintf(stderr, "facewire-shape-study: %s\n", model.error().c_str());
+			return kExitInput;
+		}
+		const auto depth = tools::candide3PointDepth(*model);
+		if (!depth) {
+			std::fprintf(stderr, "facewire-shape-study: %s\n", depth.error().c_str());
+			return kExitInput;
+		}
+		const json report = tools::affinePoseReport(tracks, *depth);
+		if (!jsonPath.empty()) {
+			std::ofstream o(jsonPath);
+			o << report.dump(1) << "\n";
+			if (!o) {
+				std::fprintf(stderr, "facewire-shape-study: cannot write %s\n", jsonPath.c_str());
+				return kExitFailed;
+			}
+		}
+		return 0;
 	}
 
 	const std::vector<std::size_t> ks = quick ? std::vector<std::size_t>{ 4, 10 } : std::vector<std::size_t>{ 4, 6, 8, 10, 12, 16, 20 };
