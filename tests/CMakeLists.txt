@@ -36,7 +36,7 @@ if(FACEWIRE_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 
-# The eval tool's testable pieces (codec comparison, the wire link).
+# The tools' testable pieces (the eval's codec comparison and wire link, the shape study).
 file(GLOB tool_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/tools/*.cpp)
 if(tool_test_sources)
   add_executable(facewire_unit_tools ${tool_test_sources}
@@ -47,6 +47,8 @@ if(tool_test_sources)
   target_include_directories(facewire_unit_tools PRIVATE ${CMAKE_SOURCE_DIR}/tools/eval)
   target_link_libraries(facewire_unit_tools PRIVATE facewire_sender facewire_receiver facewire_common facewire_protocol
     GTest::gtest GTest::gmock GTest::gtest_main)
+  # The shape study's affine pose (tools/shape).
+  target_link_libraries(facewire_unit_tools PRIVATE facewire_shape_study)
   target_compile_definitions(facewire_unit_tools PRIVATE
     FACEWIRE_SHARED_DIR="${FACEWIRE_SHARED_DIR}" FACEWIRE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   gtest_discover_tests(facewire_unit_tools DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
