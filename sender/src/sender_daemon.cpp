@@ -476,8 +476,9 @@ void SenderDaemon::onFrameTick()
 		/*
 		 * Progressive: the coarse layer takes what 2 s of half the link
 		 * carry (500 B at 4 kbit/s: with the SESSION and the base keyframe,
-		 * two one-second windows of the link, so it is in after about 1 s);
-		 * the whole texture up to 16 s.
+		 * two one-second windows of the link, so it is in after about 1 s),
+		 * up to 400 B where nothing fits that (coarseLayerMost); the whole
+		 * texture up to 16 s.
 		 */
 		const std::size_t budget = config_.textureBytes > 0 ? config_.textureBytes
 					 : progressive		    ? progressiveTextureBudget(config_.maxKbps)
@@ -497,6 +498,7 @@ void SenderDaemon::onFrameTick()
 		LayeredTextureConfig lc;
 		lc.texture = tc;
 		lc.coarseBytes = coarse;
+		lc.coarseBytesMost = config_.textureBytes > 0 ? 0 : coarseLayerMost(config_.maxKbps);
 		/* Thin links spend their texture bytes on the head, not on the room behind it. */
 		const double margin = config_.textureCropOff ? -1.0 : config_.textureCrop >= 0 ? config_.textureCrop
 							 : budget > 0 ? 0.5 : -1.0;

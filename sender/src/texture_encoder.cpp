@@ -53,6 +53,13 @@ std::size_t textureBudget(double maxKbps, double seconds)
 	return static_cast<std::size_t>(maxKbps * 1000.0 / 8.0 * seconds * 0.5);
 }
 
+std::size_t coarseLayerMost(double maxKbps)
+{
+	if (maxKbps <= 0)
+		return 0;
+	return std::max(textureBudget(maxKbps, 2.0), kCoarseLayerLeastBytes);
+}
+
 std::size_t progressiveTextureBudget(double maxKbps)
 {
 	return std::max(textureBudget(maxKbps), std::min(textureBudget(maxKbps, 16.0), kProgressiveTextureBytes));
@@ -420,8 +427,9 @@ LayeredTexture encodeLayeredTexture(const cv::Mat &bgr, const LayeredTextureConf
 	TextureImage last = encodeTexture(region, fine);
 	out.codec = last.codec;
 	/* A finest layer that came out small arrives soon enough on its own. */
-	if (layered && last.bytes.size() > config.coarseBytes) {
-		coarse.budgetBytes = config.coarseBytes;
+	/* The coarse layer within `bytes`, in the finest's format or WebP, whichever scores better; nothing if none is usable. */
+	auto coarseWithin = [&](std::size_t bytes) -> std::optional<TextureImage> {
+		coarse.budgetBytes = bytes;
 		coarse.format = last.codec == common::ImageCodec::Avif ? TextureFormat::Avif
 			      : last.codec == common::ImageCodec::WebP ? TextureFormat::Webp
 								       : TextureFormat::Jpeg;
@@ -429,17 +437,25 @@ LayeredTexture encodeLayeredTexture(const cv::Mat &bgr, const LayeredTextureConf
 		if (config.coarseWebpToo && last.codec == common::ImageCodec::Avif) {
 			coarse.format = TextureFormat::Webp;
 			TextureImage webp = encodeTexture(region, coarse);
-			if (webp.codec == common::ImageCodec::WebP && !webp.bytes.empty() &&
-			    webp.bytes.size() <= config.coarseBytes && (first.bytes.size() > config.coarseBytes || webp.psnr > first.psnr))
+			if (webp.codec == common::ImageCodec::WebP && !webp.bytes.empty() && webp.bytes.size() <= bytes &&
+			    (first.bytes.size() > bytes || webp.psnr > first.psnr))
 				first = std::move(webp);
 		}
 		/* An encoder that failed over to another format, or no smaller: the finest alone is the texture. */
 		/* Over its budget (nothing fitted, the last resort came out larger), it would not come first in time. */
 		const bool usable = (first.codec == last.codec || first.codec == common::ImageCodec::WebP) &&
-				    first.bytes.size() <= config.coarseBytes;
-		if (usable && !first.bytes.empty() && first.bytes.size() < last.bytes.size()) {
-			out.coarseCodec = first.codec;
-			out.layers.push_back(std::move(first));
+				    first.bytes.size() <= bytes;
+		if (usable && !first.bytes.empty() && first.bytes.size() < last.bytes.size())
+			return first;
+		return std::nullopt;
+	};
+	if (layered && last.bytes.size() > config.coarseBytes) {
+		std::optional<TextureImage> first = coarseWithin(config.coarseBytes);
+		if (!first && config.coarseBytesMost > config.coarseBytes && last.bytes.size() > config.coarseBytesMost)
+			first = coarseWithin(config.coarseBytesMost);
+		if (first) {
+			out.coarseCodec = first->codec;
+			out.layers.push_back(std::move(*first));
 		}
 	}
 	out.layers.push_back(std::move(last));

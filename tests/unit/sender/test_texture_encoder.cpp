@@ -258,6 +258,35 @@ TEST(TextureEncoder, LayeredTextureIsACoarseFileThenTheFinestOverTheCrop)
 	EXPECT_EQ(p.layerCodec(1), wireCodec(t.codec));
 }
 
+/* 2 kbit/s: nothing fits 2 s of half the link; a second try within coarseBytesMost still makes a first picture. */
+TEST(TextureEncoder, ACoarseLayerThatFitsNothingIsTriedOnceMoreWithinTheMost)
+{
+	EXPECT_EQ(coarseLayerMost(0), 0u);
+	EXPECT_EQ(coarseLayerMost(2), kCoarseLayerLeastBytes);
+	EXPECT_EQ(coarseLayerMost(4), textureBudget(4, 2.0));
+	const cv::Mat img = busyFrame();
+	LayeredTextureConfig c;
+	c.texture.format = TextureFormat::Avif;
+	c.texture.avifSpeed = 10;
+	c.texture.budgetBytes = 2000;
+	c.texture.scoreRegion = cv::Rect(160, 160, 200, 220);
+	c.crop = cv::Rect(100, 60, 320, 420);
+	c.coarseBytes = 60;	/* below any file of either format */
+	const LayeredTexture one = encodeLayeredTexture(img, c);
+	EXPECT_EQ(one.layers.size(), 1u);
+	c.coarseBytesMost = 400;
+	const LayeredTexture two = encodeLayeredTexture(img, c);
+	ASSERT_EQ(two.layers.size(), 2u);
+	EXPECT_GT(two.layers[0].bytes.size(), 60u);
+	EXPECT_LE(two.layers[0].bytes.size(), 400u);
+	/* The finest is the same as without the second try; the whole passes the budget by at most the difference. */
+	EXPECT_EQ(two.layers[1].bytes, one.layers[0].bytes);
+	EXPECT_LE(two.bytes().size(), 2000u + 400u - 60u);
+	auto d = facewire::common::decodeImage(two.layers[0].bytes, {});
+	ASSERT_TRUE(d.ok());
+	EXPECT_EQ(d->header.codec, two.coarseCodec);
+}
+
 TEST(TextureEncoder, OneLayerWhereTheWholeArrivesSoonEnough)
 {
 	const cv::Mat img = busyFrame();

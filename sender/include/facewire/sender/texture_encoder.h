@@ -40,6 +40,16 @@ inline constexpr std::size_t kProgressiveTextureBytes = 4000;
 std::size_t progressiveTextureBudget(double maxKbps);
 
 /*
+ * The most a progressive texture's coarse layer may take when nothing fits
+ * what 2 s of half the link carry (LayeredTextureConfig::coarseBytesMost):
+ * at 2 kbit/s those 2 s make 250 B, which neither AVIF (286 B of container)
+ * nor WebP reaches on most heads, and the texture went as one layer, its
+ * first picture after 28-32 s. 0 when unlimited.
+ */
+inline constexpr std::size_t kCoarseLayerLeastBytes = 400;
+std::size_t coarseLayerMost(double maxKbps);
+
+/*
  * The frame at `quality` when that fits budgetBytes (0 = no budget). Else
  * the largest of a fixed set of sizes (the whole frame down to a quarter)
  * that fits at quality 30, at the best quality that still fits (binary
@@ -127,6 +137,12 @@ struct LayeredTextureConfig {
 	 * or when the finest comes out no larger than it.
 	 */
 	std::size_t coarseBytes = 0;
+	/*
+	 * When nothing usable fits coarseBytes, the coarse layer is tried once
+	 * more within this (if larger); the whole then passes budgetBytes by at
+	 * most the difference. 0: no second try.
+	 */
+	std::size_t coarseBytesMost = 0;
 	/* The part of the frame the texture covers; unset (or empty) = the whole frame. */
 	std::optional<cv::Rect> crop;
 	/*
