@@ -752,6 +752,7 @@ void SenderDaemon::writeStats()
 	j["sent"] = proto::trafficJson(s.sent);
 	j["received"] = proto::trafficJson(s.received);
 	j["repairs_in_pass"] = s.repairsInPass;
+	j["requests_in_pass"] = s.requestsInPass;
 	j["redundancy"] = { { "now", s.redundancy }, { "most", config_.redundancy }, { "changes", s.redundancyChanges },
 			    { "reported_loss", s.reportedLoss } };
 	j["intra_period"] = s.intraPeriod;
