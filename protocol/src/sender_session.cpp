@@ -1495,7 +1495,12 @@ void SenderSession::queueRepair(Peer &p, uint16_t index, SessionTime now)
 {
 	if (index >= p.repairs.size() || p.queued[index])
 		return;
-	/* A handshaken peer sees the stream: the running pass brings it this fragment anyway. */
+	/*
+	 * A handshaken peer sees the stream: the running pass brings it this
+	 * fragment anyway. This also keeps what a REQUEST texture relies on
+	 * (holdsThePass): during the first pass no peer gets a fragment the
+	 * pass has not sent.
+	 */
 	if (passIndex_ && index >= *passIndex_) {
 		stats_.repairsInPass++;
 		return;
@@ -1668,8 +1673,8 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 	/*
 	 * A 16-bit tag does not name our session: the one short datagram we
 	 * take is a late joiner's REQUEST SESSION, which is treated as an
-	 * unproven one (it brings the stream's next repeat forward, to the
-	 * stream's destination, at most once per unprovenSessionGap).
+	 * unproven one (bringSessionForward: the stream's next repeat, to the
+	 * stream's destination, no sooner than the unproven gap allows).
 	 */
 	if (running_ && d->header.shortForm() && d->header.session == (config_.sessionId & kShortFieldMask) &&
 	    type == MessageType::Request && (std::get<Request>(d->message).what & kRequestSession)) {
@@ -1732,7 +1737,13 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 		/* Loss reports count only from peers that proved themselves. */
 		if (p->handshaken) {
 			p->repairsSequences = (h->state & kStateSequenceRepair) != 0;
-			p->fragmentsHeld = h->fragmentsHeld;
+			/*
+			 * Only with its token: the count lets a REQUEST skip its resend,
+			 * and a forger of the peer's address (plain mode) must not be able
+			 * to deny it repairs. Receivers send the token in every HEARTBEAT.
+			 */
+			if (h->response == pathToken(config_.tokenKey, from, config_.sessionId))
+				p->fragmentsHeld = h->fragmentsHeld;
 			onLossReport(from, *p, *h, now);
 		}
 		/*
@@ -1750,7 +1761,7 @@ void SenderSession::onDatagram(PeerId from, std::span<const uint8_t> bytes, Sess
 			/*
 			 * No reply to an unproven address. A SESSION request only
 			 * brings the stream's next repeat forward, to the stream's own
-			 * destination, at most once per unprovenSessionGap.
+			 * destination (bringSessionForward).
 			 */
 			stats_.refused++;
 			if (q->what & kRequestSession)

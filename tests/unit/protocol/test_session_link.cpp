@@ -11,6 +11,7 @@
 
 #include "facewire/protocol/crc32c.h"
 #include "facewire/protocol/keyframe_coding.h"
+#include "facewire/protocol/path_token.h"
 #include "facewire/protocol/receiver_session.h"
 #include "facewire/protocol/sender_session.h"
 
@@ -2200,7 +2201,8 @@ TEST(SessionLink, AThinGroupLinkStillCarriesKeyframesBesideTheSessionRepeats)
 	 * receiver took a fragment every second or two for a stalled pass,
 	 * NACKed what the pass had yet to send (refused) until those NACKs ran
 	 * out, then asked for the whole texture, and the sender resent what it
-	 * held: 21 texture datagrams for 12 fragments, not complete in 45 s.
+	 * held: in 45 s, 21 such repairs against 7 fragments of the pass, and
+	 * the texture not complete (measured by hand before the change).
 	 */
 	EXPECT_EQ(link.texture, makeTexture(600, 81));
 	EXPECT_EQ(link.sender.stats().repairsSent, 0u);
@@ -2214,7 +2216,9 @@ TEST(SessionLink, AThinGroupLinkStillCarriesKeyframesBesideTheSessionRepeats)
  */
 TEST(SessionLink, ATextureRequestFromAPeerHoldingThePassResendsNothing)
 {
-	for (const bool holdsAll : { true, false }) {
+	/* holdsAll: its HEARTBEAT (with its token) says it holds what the pass sent; forged: the same count without the token. */
+	enum class Case { HoldsAll, HoldsFewer, Forged };
+	for (const Case c : { Case::HoldsAll, Case::HoldsFewer, Case::Forged }) {
 		SenderConfig sc = senderConfig(0x9a0e);
 		sc.maxKbps = 16;
 		Link link(sc, {}, {}, {}, 91);
@@ -2222,13 +2226,15 @@ TEST(SessionLink, ATextureRequestFromAPeerHoldingThePassResendsNothing)
 		link.run(0us, 4s);
 		ASSERT_EQ(link.sender.stats().handshakenPeers, 1u);
 		ASSERT_EQ(link.sender.stats().texturePasses, 0u) << "the pass still runs";
-		const auto held = static_cast<uint16_t>(link.receiver.stats().received[MessageType::BaseTexture].datagrams);
-		ASSERT_GT(held, 2u);
 		ASSERT_EQ(link.sender.stats().repairsSent, 0u);
+		/* What the pass has sent (no loss on this link, so the receiver holds it all once it lands). */
+		const auto sent = static_cast<uint16_t>(link.sender.stats().sent[MessageType::BaseTexture].datagrams);
+		ASSERT_GT(sent, 2u);
 		Heartbeat h;
 		h.role = PeerRole::Receiver;
 		h.echoSequence = link.keyframeSequences.back();
-		h.fragmentsHeld = holdsAll ? held : static_cast<uint16_t>(held - 1);
+		h.fragmentsHeld = c == Case::HoldsFewer ? static_cast<uint16_t>(sent - 1) : sent;
+		h.response = c == Case::Forged ? 0 : pathToken(sc.tokenKey, kReceiver, 0x9a0e);
 		const auto hb = encodeDatagram(DatagramHeader{ kFlagLong, 0x9a0e, 5000, kVersion2 }, Message{ h });
 		const auto req = encodeDatagram(DatagramHeader{ kFlagLong, 0x9a0e, 5001, kVersion2 },
 						Message{ Request{ kRequestTexture } });
@@ -2236,12 +2242,13 @@ TEST(SessionLink, ATextureRequestFromAPeerHoldingThePassResendsNothing)
 		link.sender.onDatagram(kReceiver, *hb, 4s);
 		link.sender.onDatagram(kReceiver, *req, 4s);
 		link.run(4s, 6s);
-		if (holdsAll) {
+		if (c == Case::HoldsAll) {
 			EXPECT_EQ(link.sender.stats().requestsInPass, 1u);
 			EXPECT_EQ(link.sender.stats().repairsSent, 0u);
 		} else {
-			EXPECT_EQ(link.sender.stats().requestsInPass, 0u);
-			EXPECT_GT(link.sender.stats().repairsSent, 0u);
+			/* Fewer, or a count without the token (an older, true one stands): the pass's fragments go again. */
+			EXPECT_EQ(link.sender.stats().requestsInPass, 0u) << int(c);
+			EXPECT_GT(link.sender.stats().repairsSent, 0u) << int(c);
 		}
 	}
 }
